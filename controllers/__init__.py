@@ -1,0 +1,3 @@
+"""Control laws for flexible redundant robots: consume a FlexibleRobot, return torques."""
+
+__all__: list[str] = []

@@ -1,0 +1,163 @@
+"""Dynamics benchmarks: flexpin's coupled model timed next to ``pin.aba`` (same run).
+
+Used by ``benchmarks/bench_dynamics.py`` and ``flexpin bench``. Figures are
+microseconds per call from Python, best of several repeats; compare the ratios, the
+absolute numbers depend on the machine.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from flexpin.beam import Beam, Section
+from flexpin.robot import FlexibleRobot
+from flexpin.simulate import default_dt
+from flexpin.urdf_gen import PAPER_5R, PlanarChain, planar_chain_urdf
+
+__all__ = ["BenchRow", "format_table", "run_benchmarks", "time_call"]
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    """One benchmark line.
+
+    Attributes:
+        case: What was timed.
+        n_r: Rigid joints.
+        n_f: Flexural coordinates.
+        flexpin_us: flexpin forward dynamics [us per call].
+        crba_path_us: M + h + Cholesky solve [us per call].
+        rk4_step_us: One RK4 step of the coupled model [us].
+        aba_us: ``pin.aba`` on the rigid robot, same run [us per call].
+    """
+
+    case: str
+    n_r: int
+    n_f: int
+    flexpin_us: float
+    crba_path_us: float
+    rk4_step_us: float
+    aba_us: float
+
+    @property
+    def ratio(self) -> float:
+        """Flexpin forward dynamics / pin.aba."""
+        return self.flexpin_us / self.aba_us
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        """JSON-ready dict (includes the ratio)."""
+        return {**asdict(self), "ratio_to_aba": self.ratio}
+
+
+def time_call(fn: Callable[[], object], number: int, repeat: int = 5) -> float:
+    """Best-of-``repeat`` mean time of ``fn()`` over ``number`` calls [us]."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / number)
+    return float(best * 1e6)
+
+
+def _paper_beam(n_modes: int, link: str) -> Beam:
+    return Beam(link, E=69e9, rho=2700.0, section=Section.square(0.015), n_modes=n_modes)
+
+
+def _chain(n_links: int) -> pin.Model:
+    chain = PlanarChain(
+        f"planar_{n_links}r",
+        (1.0,) * n_links,
+        (0.00045,) * (n_links - 1) + (0.000225,),
+        (8000.0,) * (n_links - 1) + (2700.0,),
+    )
+    return pin.buildModelFromXML(planar_chain_urdf(chain))
+
+
+def _row(case: str, model: pin.Model, beams: list[Beam], number: int) -> BenchRow:
+    robot = FlexibleRobot(model, beams, end_effector="ee")
+    rng = np.random.default_rng(0)
+    q = np.r_[rng.uniform(-1, 1, robot.n_r), 1e-4 * rng.normal(size=robot.n_f)]
+    v = rng.normal(size=robot.n)
+    tau = rng.normal(size=robot.n_r)
+    data = model.createData()
+    qr, vr = q[: robot.n_r], v[: robot.n_r]
+    aba = time_call(lambda: pin.aba(model, data, qr, vr, tau), number)
+    fd = time_call(lambda: robot.forward_dynamics(q, v, tau), number)
+
+    def crba_path() -> np.ndarray:
+        M = robot.mass_matrix(q)
+        h = robot.nonlinear_effects(q, v)
+        return np.linalg.solve(M, robot.generalized_forces(q, v, tau) - h)
+
+    crba = time_call(crba_path, number)
+    h = default_dt(robot, qr)
+
+    def rk4() -> None:
+        f = robot.forward_dynamics
+        a1 = f(q, v, tau)
+        a2 = f(q + 0.5 * h * v, v + 0.5 * h * a1, tau)
+        a3 = f(q + 0.5 * h * v, v + 0.5 * h * a2, tau)
+        f(q + h * v, v + h * a3, tau)
+
+    step = time_call(rk4, max(1, number // 4))
+    return BenchRow(case, robot.n_r, robot.n_f, fd, crba, step, aba)
+
+
+def run_benchmarks(quick: bool = False) -> list[BenchRow]:
+    """Time the paper arm, chains of 5–40 links and 1–8 modes.
+
+    Args:
+        quick: Few repetitions (a smoke test, not for reporting).
+    """
+    number = 200 if quick else 5000
+    paper = pin.buildModelFromXML(planar_chain_urdf(PAPER_5R))
+    rows = [_row("paper 5R, 2 modes", paper, [_paper_beam(2, "link5")], number)]
+    for n_links in (5, 10, 20, 40):
+        rows.append(
+            _row(
+                f"{n_links}R chain, last link 2 modes",
+                _chain(n_links),
+                [_paper_beam(2, f"link{n_links}")],
+                number // 2,
+            )
+        )
+    for n_modes in (1, 2, 4, 8):
+        rows.append(
+            _row(f"paper 5R, {n_modes} modes", paper, [_paper_beam(n_modes, "link5")], number)
+        )
+    steel = Beam(
+        "link3",
+        E=200e9,
+        rho=8000.0,
+        section=Section(0.00045, 0.00045**2 / 12, 0.00045**2 / 12, "square"),
+        n_modes=2,
+    )
+    rows.append(
+        _row(
+            "paper 5R, link 3 (intermediate) 2 modes + link 5 2 modes",
+            paper,
+            [steel, _paper_beam(2, "link5")],
+            number,
+        )
+    )
+    return rows
+
+
+def format_table(rows: list[BenchRow]) -> str:
+    """Markdown table of ``rows``."""
+    head = (
+        "| case | n_r | n_f | flexpin FD [us] | M+h+solve [us] | RK4 step [us] | "
+        "pin.aba rigid [us] | FD / aba |\n|---|---|---|---|---|---|---|---|"
+    )
+    body = [
+        f"| {r.case} | {r.n_r} | {r.n_f} | {r.flexpin_us:.2f} | {r.crba_path_us:.2f} | "
+        f"{r.rk4_step_us:.1f} | {r.aba_us:.2f} | {r.ratio:.1f} |"
+        for r in rows
+    ]
+    return "\n".join([head, *body])

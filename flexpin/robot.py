@@ -1,0 +1,382 @@
+r"""The coupled rigid–flexible model of paper eq. (1)–(6) on top of Pinocchio.
+
+Generalized coordinates :math:`\Theta = [q_r; q_f]` (eq. 1): ``q_r`` the rigid joint
+coordinates in the URDF model's order [rad or m], ``q_f`` the clamped-free modal
+amplitudes of every beam [m] (beam by beam, plane 1 modes then plane 2 modes). The
+equations of motion are
+
+.. math::
+
+    M(\Theta)\ddot\Theta + h(\Theta,\dot\Theta) + D\dot\Theta + K\Theta =
+    [\tau; 0],
+
+with :math:`h` the Coriolis, centrifugal and gravity terms (the paper's
+:math:`-\tilde\Gamma`, see :class:`~flexpin.blocks.CoupledBlocks`). Kinetic energy
+modelled: each beam is a line mass in the floating frame of its link, deflecting
+linearly in its assumed modes; centrifugal softening is kept, axial foreshortening
+(geometric stiffening) is neglected, sections' rotary inertia is rigid. Within that
+model every term below is exact: Pinocchio evaluates the augmented tree of
+:mod:`flexpin.augment`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from flexpin._validate import vector
+from flexpin.augment import Augmented, build_augmented
+from flexpin.beam import Beam
+from flexpin.blocks import CoupledBlocks
+from flexpin.exceptions import SpecError, UnknownFrameError
+from flexpin.geometry import BeamGeometry, resolve_beam
+from flexpin.kinematics import FrameKinematics
+
+__all__ = ["FlexibleRobot"]
+
+Array = NDArray[np.float64]
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class FlexibleRobot:
+    """A serial robot from a URDF with some links tagged as Euler–Bernoulli beams.
+
+    Args:
+        model: Rigid Pinocchio model (e.g. ``pin.buildModelFromXML``); not modified.
+        beams: Beam tags, at most one per link; may be empty (rigid robot).
+        end_effector: Name of the task frame (default: the last frame of the model).
+        task_axes: World axes of the position task (default ``(0, 1, 2)``;
+            ``(0, 1)`` for a planar arm in the x-y plane).
+        name: Display name (default: the model's name).
+        source: The robot file it was loaded from, if any.
+
+    Attributes:
+        rigid_model: Copy of the rigid model as loaded.
+        model: Augmented Pinocchio model (see :mod:`flexpin.augment`).
+        data: Its ``pin.Data``.
+        beams: Resolved beams (:class:`~flexpin.geometry.BeamGeometry`).
+        n_r: Number of rigid joint coordinates.
+        n_f: Number of flexural coordinates.
+        n: ``n_r + n_f``.
+        S: ``(model.nv, n)`` constant map from ``theta`` to augmented coordinates.
+        K_f: ``(n_f, n_f)`` modal stiffness [N/m] (diagonal).
+        D_f: ``(n_f, n_f)`` modal damping [N s/m] (diagonal).
+        M_ff_beam: ``(n_f, n_f)`` the beams' own modal mass [kg] (diagonal).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        beams: Sequence[Beam] = (),
+        *,
+        end_effector: str | None = None,
+        task_axes: Sequence[int] = (0, 1, 2),
+        name: str | None = None,
+        source: Path | None = None,
+    ) -> None:
+        self.rigid_model = model.copy()
+        self.name = name or model.name
+        self.source = source
+        links = [b.link for b in beams]
+        dup = {x for x in links if links.count(x) > 1}
+        if dup:
+            raise SpecError(f"robot '{self.name}': link(s) {sorted(dup)} tagged more than once")
+        self.beams: tuple[BeamGeometry, ...] = tuple(resolve_beam(model, b) for b in beams)
+        self._aug: Augmented = build_augmented(model, self.beams)
+        self.model = self._aug.model
+        self.data = self.model.createData()
+        self.n_r = model.nv
+        self.n_f = sum(g.beam.n_f for g in self.beams)
+        self.n = self.n_r + self.n_f
+        self.S = self._aug.S
+        self.S.setflags(write=False)
+        self._S_inv = np.linalg.inv(self.S) if self._aug.square else None
+        self._S_invT = self._S_inv.T.copy() if self._S_inv is not None else None
+        self.f_slices = tuple(
+            slice(int(a), int(b))
+            for a, b in zip(
+                np.cumsum([0] + [g.beam.n_f for g in self.beams])[:-1],
+                np.cumsum([g.beam.n_f for g in self.beams]),
+                strict=True,
+            )
+        )
+        self.K_f, self.D_f, self.M_ff_beam = self._modal_matrices()
+        self.K = scipy.linalg.block_diag(np.zeros((self.n_r, self.n_r)), self.K_f)
+        self.D = scipy.linalg.block_diag(np.zeros((self.n_r, self.n_r)), self.D_f)
+        for a in (self.K_f, self.D_f, self.M_ff_beam, self.K, self.D):
+            a.setflags(write=False)
+        self._k_diag = np.diag(self.K_f).copy()
+        self._d_diag = np.diag(self.D_f).copy()
+        self._tip = self._tip_matrix()
+        self.kin = FrameKinematics(self)
+        frames = [f.name for f in self.model.frames]
+        if end_effector is None:
+            end_effector = frames[-1]
+        if end_effector not in frames:
+            raise UnknownFrameError(
+                f"robot '{self.name}': end-effector frame '{end_effector}' not in model; "
+                f"frames are: {', '.join(frames[1:])}"
+            )
+        self.end_effector = end_effector
+        axes = tuple(int(a) for a in task_axes)
+        if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
+            raise SpecError(
+                f"robot '{self.name}': task_axes must be distinct values of 0, 1, 2; "
+                f"got {task_axes!r}"
+            )
+        self.task_axes = axes
+
+    # ------------------------------------------------------------------ names, sizes
+    @classmethod
+    def from_urdf(
+        cls, path: str | Path, beams: Sequence[Beam] = (), **kwargs: object
+    ) -> FlexibleRobot:
+        """Load a URDF safely (see :func:`flexpin.urdf_io.load_urdf_model`) and tag beams."""
+        from flexpin.urdf_io import load_urdf_model
+
+        return cls(load_urdf_model(path), beams, **kwargs)  # type: ignore[arg-type]
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the ``n_r`` rigid joints, in coordinate order."""
+        return list(self.rigid_model.names[1:])
+
+    @property
+    def flex_names(self) -> list[str]:
+        """Names of the ``n_f`` flexural coordinates (``link.y1``, ``link.z1``...)."""
+        out = []
+        for g in self.beams:
+            for p in range(g.beam.planes):
+                out += [f"{g.link}.{'yz'[p]}{i + 1}" for i in range(g.beam.n_modes)]
+        return out
+
+    @property
+    def coordinate_names(self) -> list[str]:
+        """Names of all ``n`` generalized coordinates."""
+        return self.joint_names + self.flex_names
+
+    @property
+    def n_t(self) -> int:
+        """Task dimension (number of task axes)."""
+        return len(self.task_axes)
+
+    @property
+    def tip_labels(self) -> list[str]:
+        """Labels of :meth:`tip_deflection`'s entries (``link/y``, ``link/z``)."""
+        return [f"{g.link}/{'yz'[p]}" for g in self.beams for p in range(g.beam.planes)]
+
+    def split(self, theta: ArrayLike) -> tuple[Array, Array]:
+        """Split a ``(n,)`` vector into its ``(n_r,)`` and ``(n_f,)`` parts (views)."""
+        t = np.asarray(theta)
+        return t[: self.n_r], t[self.n_r :]
+
+    def theta(self, q_r: ArrayLike, q_f: ArrayLike | None = None) -> Array:
+        """Stack ``q_r`` (n_r,) and ``q_f`` (n_f,, default zeros) into ``theta`` (n,)."""
+        qr = vector(q_r, self.n_r, "q_r")
+        qf = np.zeros(self.n_f) if q_f is None else vector(q_f, self.n_f, "q_f")
+        return np.concatenate([qr, qf])
+
+    def neutral(self) -> Array:
+        """The zero configuration ``theta = 0`` (n,)."""
+        return np.zeros(self.n)
+
+    def __repr__(self) -> str:
+        flex = ", ".join(f"{g.link}({g.beam.n_modes}x{g.beam.planes})" for g in self.beams)
+        return f"FlexibleRobot('{self.name}', n_r={self.n_r}, n_f={self.n_f}, beams=[{flex}])"
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q: Array) -> Array:
+        """Global mass matrix M(theta) of eq. (1), ``(n, n)``, symmetric positive definite.
+
+        Args:
+            q: ``(n,)`` generalized coordinates theta.
+        """
+        S = self.S
+        return S.T @ pin.crba(self.model, self.data, S @ q) @ S
+
+    def nonlinear_effects(self, q: Array, v: Array) -> Array:
+        """h(theta, dtheta): Coriolis, centrifugal and gravity forces, ``(n,)`` [N m | N].
+
+        Excludes the elastic (``K q``) and damping (``D v``) forces.
+        """
+        S = self.S
+        return S.T @ pin.nonLinearEffects(self.model, self.data, S @ q, S @ v)
+
+    def gravity(self, q: Array) -> Array:
+        """Generalized gravity forces g(theta), ``(n,)``."""
+        S = self.S
+        return S.T @ pin.computeGeneralizedGravity(self.model, self.data, S @ q)
+
+    def coriolis_matrix(self, q: Array, v: Array) -> Array:
+        """Coriolis matrix C(theta, dtheta), ``(n, n)``: ``C v = h - g``, ``dM/dt - 2C`` skew."""
+        S = self.S
+        return S.T @ pin.computeCoriolisMatrix(self.model, self.data, S @ q, S @ v) @ S
+
+    def generalized_forces(self, q: Array, v: Array, tau: Array) -> Array:
+        """Right-hand side ``[tau; 0] - K q - D v``, ``(n,)`` (before M and h)."""
+        Q = np.empty(self.n)
+        Q[: self.n_r] = tau
+        Q[self.n_r :] = -self._k_diag * q[self.n_r :] - self._d_diag * v[self.n_r :]
+        return Q
+
+    def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
+        """Accelerations d2theta/dt2 of eq. (1) under joint torques ``tau``, ``(n,)``.
+
+        Uses ``pin.aba`` on the augmented tree when no flexible link carries
+        anything with mass (e.g. a terminal beam), else CRBA + RNEA + Cholesky.
+
+        Args:
+            q: ``(n,)`` theta.
+            v: ``(n,)`` dtheta/dt.
+            tau: ``(n_r,)`` joint torques [N m] (forces [N] for prismatic joints).
+        """
+        Q = self.generalized_forces(q, v, tau)
+        S = self.S
+        if self._S_inv is not None and self._S_invT is not None:
+            return self._S_inv @ pin.aba(self.model, self.data, S @ q, S @ v, self._S_invT @ Q)
+        y, yd = S @ q, S @ v
+        M = S.T @ pin.crba(self.model, self.data, y) @ S
+        h = S.T @ pin.nonLinearEffects(self.model, self.data, y, yd)
+        return np.linalg.solve(M, Q - h)
+
+    def inverse_dynamics(self, q: Array, v: Array, a: Array) -> Array:
+        """``M a + h + D v + K q``, ``(n,)``: joint torques and (should be 0) modal forces."""
+        S = self.S
+        out = S.T @ pin.rnea(self.model, self.data, S @ q, S @ v, S @ a)
+        out[self.n_r :] += self._k_diag * q[self.n_r :] + self._d_diag * v[self.n_r :]
+        return out
+
+    def blocks(self, q: Array, v: Array) -> CoupledBlocks:
+        """The block views of eq. (2)–(3) at ``(theta, dtheta)``."""
+        M = self.mass_matrix(q)
+        h = self.nonlinear_effects(q, v)
+        r = self.n_r
+        return CoupledBlocks(
+            M_rr=M[:r, :r],
+            M_rf=M[:r, r:],
+            M_fr=M[r:, :r],
+            M_ff=M[r:, r:],
+            h_r=h[:r],
+            h_f=h[r:],
+            K_f=np.array(self.K_f),
+            D_f=np.array(self.D_f),
+        )
+
+    # ------------------------------------------------------------------ energy
+    def kinetic_energy(self, q: Array, v: Array) -> float:
+        """Kinetic energy 1/2 dtheta^T M dtheta [J]."""
+        S = self.S
+        return float(pin.computeKineticEnergy(self.model, self.data, S @ q, S @ v))
+
+    def potential_energy(self, q: Array) -> float:
+        """Gravity potential (zero at ... Pinocchio's origin) plus elastic energy [J]."""
+        qf = q[self.n_r :]
+        grav = pin.computePotentialEnergy(self.model, self.data, self.S @ q)
+        return float(grav + 0.5 * qf @ (self._k_diag * qf))
+
+    def energy(self, q: Array, v: Array) -> float:
+        """Total mechanical energy (kinetic + gravity + elastic) [J]."""
+        return self.kinetic_energy(q, v) + self.potential_energy(q)
+
+    # ------------------------------------------------------------------ kinematics
+    def frame_position(self, q: Array, frame: str | None = None) -> Array:
+        """World position of ``frame`` (default: end-effector), with deflection, ``(3,)`` [m]."""
+        return self.kin.position(q, frame or self.end_effector)
+
+    def frame_jacobian(self, q: Array, frame: str | None = None) -> Array:
+        """Position Jacobian d x / d theta of ``frame``, world axes, ``(3, n)``."""
+        return self.kin.jacobian(q, frame or self.end_effector)
+
+    def frame_bias_acceleration(self, q: Array, v: Array, frame: str | None = None) -> Array:
+        """``dJ/dt dtheta``: the frame's acceleration when d2theta = 0, ``(3,)`` [m/s^2]."""
+        return self.kin.bias_acceleration(q, v, frame or self.end_effector)
+
+    def ee_position(self, q: Array) -> Array:
+        """Task-space end-effector position x = f(q_r, q_f) of eq. (4), ``(n_t,)`` [m]."""
+        return self.frame_position(q)[list(self.task_axes)]
+
+    def ee_jacobians(self, q: Array) -> tuple[Array, Array]:
+        """``(J_r, J_f)`` of eq. (5): ``(n_t, n_r)`` and ``(n_t, n_f)``."""
+        J = self.frame_jacobian(q)[list(self.task_axes)]
+        return J[:, : self.n_r], J[:, self.n_r :]
+
+    def ee_bias_acceleration(self, q: Array, v: Array) -> Array:
+        """``dJ_r/dt dq_r + dJ_f/dt dq_f`` of eq. (6), ``(n_t,)`` [m/s^2]."""
+        return self.frame_bias_acceleration(q, v)[list(self.task_axes)]
+
+    # ------------------------------------------------------------------ beams
+    def tip_deflection(self, q_f: ArrayLike) -> Array:
+        """Transverse tip displacement of every beam in its own frame [m].
+
+        Args:
+            q_f: ``(n_f,)`` modal coordinates, or ``(T, n_f)`` for a history.
+
+        Returns:
+            ``(n_tip,)`` (or ``(T, n_tip)``) ordered as :attr:`tip_labels`; positive
+            towards the beam frame's +y (plane 1) or +z (plane 2).
+        """
+        return np.asarray(q_f) @ self._tip.T
+
+    def deflection(self, beam: int, q_f: ArrayLike, s: ArrayLike) -> Array:
+        """Deflection of beam ``beam`` at arc lengths ``s`` in its own frame.
+
+        Args:
+            beam: Beam index.
+            q_f: ``(n_f,)`` all modal coordinates.
+            s: ``(k,)`` arc lengths [m].
+
+        Returns:
+            ``(k, planes)`` displacement along beam y (and z) [m].
+        """
+        g = self.beams[beam]
+        eta = np.asarray(q_f)[self.f_slices[beam]].reshape(g.beam.planes, g.beam.n_modes)
+        return (eta @ g.modes.phi(s)).T
+
+    def frequencies(self, q_r: ArrayLike | None = None) -> dict[str, Array]:
+        """Natural frequencies [rad/s] at configuration ``q_r`` (``q_f = 0``).
+
+        Returns:
+            ``clamped_free``: each beam alone, clamped at its root;
+            ``locked``: the arm with every joint locked (beams carry the chain beyond);
+            ``free``: the arm with torque-free joints (the rigid modes at 0 rad/s are
+            dropped; gravity's stiffness is neglected).
+        """
+        qr = np.zeros(self.n_r) if q_r is None else vector(q_r, self.n_r, "q_r")
+        cf = np.concatenate([g.frequencies for g in self.beams]) if self.beams else np.zeros(0)
+        if not self.n_f:
+            return {"clamped_free": cf, "locked": cf, "free": cf}
+        M = self.mass_matrix(self.theta(qr))
+        r = self.n_r
+        locked = scipy.linalg.eigh(self.K_f, M[r:, r:], eigvals_only=True)
+        schur = M[r:, r:] - M[r:, :r] @ np.linalg.solve(M[:r, :r], M[:r, r:])
+        free = scipy.linalg.eigh(self.K_f, schur, eigvals_only=True)
+        return {"clamped_free": cf, "locked": np.sqrt(locked), "free": np.sqrt(free)}
+
+    # ------------------------------------------------------------------ internals
+    def _modal_matrices(self) -> tuple[Array, Array, Array]:
+        k, d, m = [], [], []
+        for g in self.beams:
+            mu_L = g.beam.rhoA * g.length
+            w = g.frequencies
+            m.append(np.full(g.beam.n_f, mu_L))
+            k.append(mu_L * w**2)
+            d.append(2.0 * g.beam.damping_ratio * w * mu_L)
+        if not self.beams:
+            z = np.zeros((0, 0))
+            return z, z.copy(), z.copy()
+        return tuple(np.diag(np.concatenate(x)) for x in (k, d, m))  # type: ignore[return-value]
+
+    def _tip_matrix(self) -> Array:
+        rows = []
+        for g, sl in zip(self.beams, self.f_slices, strict=True):
+            phi_L = g.modes.phi(g.length)[:, 0]
+            for p in range(g.beam.planes):
+                r = np.zeros(self.n_f)
+                r[sl.start + p * g.beam.n_modes : sl.start + (p + 1) * g.beam.n_modes] = phi_L
+                rows.append(r)
+        return np.array(rows).reshape(len(rows), self.n_f)

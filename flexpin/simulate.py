@@ -1,0 +1,369 @@
+r"""Integration of the coupled dynamics (eq. 1): torque-driven and prescribed motion.
+
+* :func:`simulate` integrates :math:`\Theta = [q_r; q_f]` under joint torques: a
+  function ``tau(t, q, v)`` evaluated at every Runge–Kutta stage, a
+  :class:`~flexpin.inputs.TorqueTable`, or — with ``control_dt`` — a controller
+  sampled every ``control_dt`` and held (zero-order hold) between samples.
+* :func:`simulate_prescribed` imposes :math:`q_r(t)` and integrates only the flexural
+  coordinates: what vibration does this joint trajectory excite?
+
+Both use classical fixed-step RK4. The default step resolves the stiffest retained
+mode of the arm (``0.2 / omega_max``). A run that produces NaN/inf, or whose
+mechanical energy exceeds its initial energy plus the work of the torques (an
+integrator blow-up), stops with :class:`~flexpin.exceptions.SimulationDivergedError`
+naming the time and the coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexpin._validate import positive, vector
+from flexpin.exceptions import SimulationDivergedError, SpecError
+from flexpin.inputs import MotionTable, TorqueTable
+from flexpin.result import Result
+from flexpin.robot import FlexibleRobot
+
+__all__ = ["default_dt", "simulate", "simulate_prescribed"]
+
+Array = NDArray[np.float64]
+TorqueFn = Callable[[float, Array, Array], Array]
+MotionFn = Callable[[float], tuple[Array, Array, Array]]
+Progress = Callable[[float], None]
+
+#: RK4 step as a fraction of the period-scaled stiffest mode: dt = STEP_FACTOR / omega_max.
+STEP_FACTOR = 0.2
+_ENERGY_EVERY = 50
+_ENERGY_RTOL = 1e-2
+
+
+def default_dt(robot: FlexibleRobot, q_r: ArrayLike | None = None) -> float:
+    """Default RK4 step [s]: ``min(1 ms, 0.2 / omega_max)``.
+
+    ``omega_max`` is the highest natural frequency of the arm at ``q_r`` among the
+    clamped-free, locked-joint and free-joint sets (see
+    :meth:`FlexibleRobot.frequencies`). At ``omega dt = 0.2`` RK4's per-period
+    amplitude error is below 1e-5 and its phase error below 1e-4 rad.
+    """
+    if robot.n_f == 0:
+        return 1e-3
+    w = robot.frequencies(q_r)
+    w_max = max(float(np.max(x)) for x in w.values())
+    return min(1e-3, STEP_FACTOR / w_max)
+
+
+def _grid(t_final: float, h_max: float, period: float | None) -> tuple[int, float, int]:
+    """Steps, step and steps per ``period`` so that samples land on multiples of it."""
+    k = 1 if period is None else max(1, math.ceil(period / h_max - 1e-9))
+    h = h_max if period is None else period / k
+    n = max(1, math.ceil(t_final / h - 1e-9))
+    return n, h, k
+
+
+def _result(
+    robot: FlexibleRobot, t: Array, q: Array, v: Array, tau: Array, meta: dict[str, Any]
+) -> Result:
+    n_r = robot.n_r
+    ee = np.array([robot.frame_position(qi) for qi in q]).reshape(len(t), 3)
+    q0 = q.copy()
+    q0[:, n_r:] = 0.0
+    ee_rigid = np.array([robot.frame_position(qi) for qi in q0]).reshape(len(t), 3)
+    return Result(
+        t=t,
+        q_r=q[:, :n_r],
+        dq_r=v[:, :n_r],
+        q_f=q[:, n_r:],
+        dq_f=v[:, n_r:],
+        tau=tau,
+        ee=ee,
+        ee_rigid=ee_rigid,
+        tip_deflection=robot.tip_deflection(q[:, n_r:]).reshape(len(t), -1),
+        joint_names=tuple(robot.joint_names),
+        flex_names=tuple(robot.flex_names),
+        tip_labels=tuple(robot.tip_labels),
+        meta=meta,
+    )
+
+
+def _diverged(
+    robot: FlexibleRobot, t: float, q: Array, v: Array, why: str, partial: Result | None
+) -> SimulationDivergedError:
+    x = np.concatenate([q, v])
+    names = robot.coordinate_names
+    labels = names + [f"d({n})/dt" for n in names]
+    bad = np.nonzero(~np.isfinite(x))[0]
+    if bad.size:
+        i = int(bad[0])
+    else:  # energy blow-up: the coordinate carrying the most kinetic energy
+        try:
+            M = robot.mass_matrix(q)
+            i = robot.n + int(np.argmax(np.diag(M) * v * v))
+        except Exception:
+            i = int(np.argmax(np.abs(x)))
+    return SimulationDivergedError(
+        f"simulation diverged at t = {t:.6g} s ({why}): coordinate '{labels[i]}' = {x[i]:.6g}",
+        t=t,
+        coordinate=labels[i],
+        value=float(x[i]),
+        result=partial,
+    )
+
+
+def simulate(
+    robot: FlexibleRobot,
+    q0: ArrayLike,
+    v0: ArrayLike | None,
+    t_final: float,
+    torque: TorqueFn | TorqueTable | None = None,
+    *,
+    dt: float | None = None,
+    control_dt: float | None = None,
+    record_dt: float | None = 1e-3,
+    progress: Progress | None = None,
+    meta: dict[str, Any] | None = None,
+) -> Result:
+    """Integrate the full coupled dynamics from ``(q0, v0)`` for ``t_final`` seconds.
+
+    Args:
+        robot: The coupled model (the plant).
+        q0: ``(n,)`` initial theta, or ``(n_r,)`` joint angles (then ``q_f = 0``).
+        v0: ``(n,)`` or ``(n_r,)`` initial rates; ``None`` for rest.
+        t_final: Duration [s].
+        torque: ``tau(t, q, v) -> (n_r,)`` [N m], a :class:`TorqueTable`, or
+            ``None`` for zero torque.
+        dt: RK4 step [s]; default :func:`default_dt`. With ``control_dt`` it is
+            shortened to divide the control period.
+        control_dt: If given, ``torque`` is sampled every ``control_dt`` seconds and
+            held (zero-order hold), as a digital controller would be.
+        record_dt: Sampling period of the result [s] (rounded to a multiple of the
+            step); ``None`` records every step.
+        progress: Called with the completed fraction (0..1) from time to time.
+        meta: Extra entries for ``Result.meta``.
+
+    Returns:
+        The :class:`Result`.
+
+    Raises:
+        SimulationDivergedError: NaN/inf or an energy blow-up (with the partial result).
+    """
+    t_final = positive(t_final, "t_final", "simulate")
+    q = _initial(robot, q0, "q0")
+    v = np.zeros(robot.n) if v0 is None else _initial(robot, v0, "v0")
+    h = default_dt(robot, q[: robot.n_r]) if dt is None else positive(dt, "dt", "simulate")
+    if control_dt is not None:
+        control_dt = positive(control_dt, "control_dt", "simulate")
+        n_steps, h, sub = _grid(t_final, h, control_dt)
+        per = max(1, round((record_dt or control_dt) / control_dt))
+        stride = sub * per
+    else:
+        if record_dt is not None:
+            record_dt = positive(record_dt, "record_dt", "simulate")
+        n_steps, h, stride = _grid(t_final, h, record_dt if record_dt and record_dt > h else None)
+        sub = 1
+    zero = np.zeros(robot.n_r)
+    fn: TorqueFn
+    if torque is None:
+        fn = lambda t, q_, v_: zero  # noqa: E731
+    elif isinstance(torque, TorqueTable):
+        tab = torque
+        fn = lambda t, q_, v_: tab(t)  # noqa: E731
+    else:
+        fn = torque
+    held = control_dt is not None
+    n_rec = n_steps // stride + 2
+    T = np.empty(n_rec)
+    Q = np.empty((n_rec, robot.n))
+    V = np.empty((n_rec, robot.n))
+    U = np.empty((n_rec, robot.n_r))
+    fd = robot.forward_dynamics
+    r = robot.n_r
+    e0 = robot.energy(q, v)
+    work = work_abs = 0.0
+    k_rec = 0
+    wall = time.perf_counter()
+    base_meta = {
+        "mode": "closed-loop" if held else "torque",
+        "dt_s": h,
+        "control_dt_s": control_dt,
+        "robot": robot.name,
+        **(meta or {}),
+    }
+
+    def partial() -> Result:
+        return _result(
+            robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], {**base_meta, "diverged": True}
+        )
+
+    tau = zero
+    for step in range(n_steps + 1):
+        t = step * h
+        if not held or step % sub == 0:
+            tau = _torque(fn(t, q, v), r)  # held: the controller's sample for [t, t + T_c)
+        if step % stride == 0 or step == n_steps:
+            T[k_rec], Q[k_rec], V[k_rec], U[k_rec] = t, q, v, tau
+            k_rec += 1
+        if step == n_steps:
+            break
+        # classical RK4; stage inputs are the held sample or tau(t_i, q_i, v_i)
+        u1 = tau
+        a1 = fd(q, v, u1)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        u2 = tau if held else _torque(fn(t + 0.5 * h, q2, v2), r)
+        a2 = fd(q2, v2, u2)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        u3 = tau if held else _torque(fn(t + 0.5 * h, q3, v3), r)
+        a3 = fd(q3, v3, u3)
+        q4, v4 = q + h * v3, v + h * a3
+        u4 = tau if held else _torque(fn(t + h, q4, v4), r)
+        a4 = fd(q4, v4, u4)
+        dw = (h / 6.0) * float(u1 @ v[:r] + 2.0 * (u2 @ v2[:r] + u3 @ v3[:r]) + u4 @ v4[:r])
+        q = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+        v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        work += dw
+        work_abs += abs(dw)
+        if not math.isfinite(float(q.sum() + v.sum())):
+            raise _diverged(robot, t + h, q, v, "non-finite state", partial())
+        if step % _ENERGY_EVERY == 0 or step == n_steps - 1:
+            e = robot.energy(q, v)
+            if e - e0 - work > _ENERGY_RTOL * (abs(e0) + work_abs) + 1e-9:
+                raise _diverged(
+                    robot,
+                    t + h,
+                    q,
+                    v,
+                    f"energy blow-up: E = {e:.6g} J > E0 + work = {e0 + work:.6g} J",
+                    partial(),
+                )
+        if progress is not None and step % 500 == 0:
+            progress(step / n_steps)
+    if progress is not None:
+        progress(1.0)
+    base_meta["wall_time_s"] = time.perf_counter() - wall
+    base_meta["work_J"] = work
+    base_meta["energy_J"] = [e0, robot.energy(q, v)]
+    return _result(robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], base_meta)
+
+
+def _initial(robot: FlexibleRobot, x: ArrayLike, name: str) -> Array:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 1 and arr.shape[0] == robot.n_r:
+        return np.concatenate([vector(arr, robot.n_r, name), np.zeros(robot.n_f)])
+    return vector(arr, robot.n, f"{name} (length n_r={robot.n_r} or n={robot.n})")
+
+
+def _torque(tau: Any, n_r: int) -> Array:
+    arr = np.asarray(tau, dtype=float)
+    if arr.shape != (n_r,):
+        raise SpecError(f"torque input returned shape {arr.shape}; expected ({n_r},)")
+    return arr
+
+
+def simulate_prescribed(
+    robot: FlexibleRobot,
+    motion: MotionFn | MotionTable,
+    t_final: float,
+    *,
+    q_f0: ArrayLike | None = None,
+    dq_f0: ArrayLike | None = None,
+    dt: float | None = None,
+    record_dt: float | None = 1e-3,
+    progress: Progress | None = None,
+    meta: dict[str, Any] | None = None,
+) -> Result:
+    r"""Impose joint motion ``q_r(t)`` and integrate only the flexural coordinates.
+
+    Solves the flexural rows of eq. (1),
+    :math:`M_{ff}\ddot q_f = -h_f - M_{fr}\ddot q_r - D_f\dot q_f - K_f q_f`, and
+    records the joint torques :math:`\tau = M_{rr}\ddot q_r + M_{rf}\ddot q_f + h_r`
+    that realise the motion.
+
+    Args:
+        robot: The coupled model.
+        motion: ``motion(t) -> (q_r, dq_r, ddq_r)`` or a :class:`MotionTable`.
+        t_final: Duration [s].
+        q_f0: ``(n_f,)`` initial modal coordinates [m] (default 0).
+        dq_f0: ``(n_f,)`` initial rates [m/s] (default 0).
+        dt: RK4 step [s] (default :func:`default_dt` at the initial pose).
+        record_dt: Sampling period of the result [s].
+        progress: Called with the completed fraction.
+        meta: Extra entries for ``Result.meta``.
+    """
+    t_final = positive(t_final, "t_final", "simulate_prescribed")
+    r, nf = robot.n_r, robot.n_f
+    qf = np.zeros(nf) if q_f0 is None else vector(q_f0, nf, "q_f0")
+    vf = np.zeros(nf) if dq_f0 is None else vector(dq_f0, nf, "dq_f0")
+    qr0 = vector(np.asarray(motion(0.0)[0]), r, "motion(0) q_r")
+    h = default_dt(robot, qr0) if dt is None else positive(dt, "dt", "simulate_prescribed")
+    n_steps, h, stride = _grid(t_final, h, record_dt if record_dt and record_dt > h else None)
+    ts = np.arange(2 * n_steps + 1) * (0.5 * h)
+    if isinstance(motion, MotionTable):
+        mq, mv, ma = motion._s(ts), motion._d(ts), motion._dd(ts)
+    else:
+        samples = [motion(float(t)) for t in ts]
+        mq, mv, ma = (np.array([s[k] for s in samples]) for k in range(3))
+    k_f, d_f = np.diag(robot.K_f), np.diag(robot.D_f)
+
+    def accel(i: int, qf_: Array, vf_: Array) -> tuple[Array, Array]:
+        q = np.concatenate([mq[i], qf_])
+        v = np.concatenate([mv[i], vf_])
+        M = robot.mass_matrix(q)
+        hh = robot.nonlinear_effects(q, v)
+        a_f = np.linalg.solve(M[r:, r:], -hh[r:] - M[r:, :r] @ ma[i] - k_f * qf_ - d_f * vf_)
+        tau = M[:r, :r] @ ma[i] + M[:r, r:] @ a_f + hh[:r]
+        return a_f, tau
+
+    n_rec = n_steps // stride + 2
+    T = np.empty(n_rec)
+    Q = np.empty((n_rec, robot.n))
+    V = np.empty((n_rec, robot.n))
+    U = np.empty((n_rec, r))
+    a1, tau = accel(0, qf, vf)
+    T[0], Q[0], V[0], U[0] = 0.0, np.r_[mq[0], qf], np.r_[mv[0], vf], tau
+    k_rec = 1
+    wall = time.perf_counter()
+    base_meta = {"mode": "prescribed", "dt_s": h, "robot": robot.name, **(meta or {})}
+    for step in range(n_steps):
+        i = 2 * step
+        if step:
+            a1, _ = accel(i, qf, vf)
+        q2, v2 = qf + 0.5 * h * vf, vf + 0.5 * h * a1
+        a2, _ = accel(i + 1, q2, v2)
+        q3, v3 = qf + 0.5 * h * v2, vf + 0.5 * h * a2
+        a3, _ = accel(i + 1, q3, v3)
+        q4, v4 = qf + h * v3, vf + h * a3
+        a4, _ = accel(i + 2, q4, v4)
+        qf = qf + (h / 6.0) * (vf + 2.0 * (v2 + v3) + v4)
+        vf = vf + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        if not math.isfinite(float(qf.sum() + vf.sum())):
+            part = _result(
+                robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], {**base_meta, "diverged": True}
+            )
+            raise _diverged(
+                robot,
+                (step + 1) * h,
+                np.r_[mq[i + 2], qf],
+                np.r_[mv[i + 2], vf],
+                "non-finite state",
+                part,
+            )
+        if (step + 1) % stride == 0:
+            _, tau = accel(i + 2, qf, vf)
+            T[k_rec], Q[k_rec], V[k_rec], U[k_rec] = (
+                (step + 1) * h,
+                np.r_[mq[i + 2], qf],
+                np.r_[mv[i + 2], vf],
+                tau,
+            )
+            k_rec += 1
+        if progress is not None and step % 500 == 0:
+            progress(step / n_steps)
+    if progress is not None:
+        progress(1.0)
+    base_meta["wall_time_s"] = time.perf_counter() - wall
+    return _result(robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], base_meta)

@@ -1,0 +1,205 @@
+"""Robot files: a small TOML file next to a URDF that tags its flexible links.
+
+Example (``urdf/planar_5r.toml``)::
+
+    name = "planar_5r"
+    urdf = "planar_5r.urdf"            # relative to this file, or
+                                       # "example-robot-data:panda_description/urdf/panda.urdf"
+    end_effector = "ee"
+    task_axes = ["x", "y"]
+    gravity = [0.0, 0.0, -9.81]        # [m/s^2]
+    locked_joints = { }                # name = value [rad or m]: removed from the model
+
+    [[beam]]
+    link = "link5"
+    E = 69e9                           # [Pa]
+    rho = 2700.0                       # [kg/m^3]
+    section = { shape = "square", side = 0.015 }   # [m]
+    n_modes = 2
+    planes = 1
+    damping_ratio = 0.0
+
+Every unknown key is an error (a typo must not be silently ignored).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from flexpin.beam import Beam, Section
+from flexpin.exceptions import FlexpinError, RobotFileError
+from flexpin.paths import resolve_urdf_reference
+from flexpin.robot import FlexibleRobot
+from flexpin.urdf_io import load_urdf_model
+
+__all__ = ["load_robot", "parse_robot_dict", "parse_section"]
+
+_TOP = {"name", "urdf", "end_effector", "task_axes", "gravity", "locked_joints", "beam"}
+_BEAM = {
+    "link",
+    "E",
+    "rho",
+    "section",
+    "n_modes",
+    "planes",
+    "damping_ratio",
+    "length",
+    "axis",
+    "transverse",
+    "urdf_inertial",
+    "rotary_inertia",
+}
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "square": ("side",),
+    "rectangle": ("width", "height"),
+    "circle": ("diameter",),
+    "tube": ("outer_diameter", "wall"),
+    "custom": ("area", "I_y", "I_z"),
+}
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _unknown(keys: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    bad = sorted(set(keys) - allowed)
+    if bad:
+        raise RobotFileError(f"{where}: unknown field(s) {bad}; valid fields are {sorted(allowed)}")
+
+
+def parse_section(d: Any, where: str) -> Section:
+    """Build a :class:`Section` from a TOML table ``{shape = ..., <dimensions>}``."""
+    if not isinstance(d, Mapping) or "shape" not in d:
+        raise RobotFileError(
+            f"{where}.section: must be a table with a 'shape' among {sorted(_SECTIONS)}, got {d!r}"
+        )
+    shape = d["shape"]
+    if shape not in _SECTIONS:
+        raise RobotFileError(f"{where}.section.shape: {shape!r} is not one of {sorted(_SECTIONS)}")
+    fields = _SECTIONS[shape]
+    _unknown(d, {"shape", *fields}, f"{where}.section")
+    missing = [f for f in fields if f not in d]
+    if missing:
+        raise RobotFileError(
+            f"{where}.section: shape '{shape}' needs {list(fields)}; missing {missing}"
+        )
+    args = [d[f] for f in fields]
+    if shape == "custom":
+        return Section(args[0], args[1], args[2], "custom")
+    return getattr(Section, shape)(*args)  # type: ignore[no-any-return]
+
+
+def _beam(d: Any, where: str) -> Beam:
+    if not isinstance(d, Mapping):
+        raise RobotFileError(f"{where}: must be a table, got {d!r}")
+    _unknown(d, _BEAM, where)
+    for req in ("link", "E", "rho", "section"):
+        if req not in d:
+            raise RobotFileError(f"{where}: missing required field '{req}'")
+    kw = {k: v for k, v in d.items() if k != "section"}
+    for k in ("axis", "transverse"):
+        if k in kw:
+            kw[k] = tuple(kw[k]) if isinstance(kw[k], list) else kw[k]
+    return Beam(section=parse_section(d["section"], where), **kw)
+
+
+def parse_robot_dict(d: Mapping[str, Any], source: Path) -> FlexibleRobot:
+    """Build a :class:`FlexibleRobot` from a parsed robot file.
+
+    Args:
+        d: The parsed TOML document.
+        source: The file it came from (relative ``urdf`` paths resolve against it).
+
+    Raises:
+        RobotFileError: Any invalid field (the message names file, field and value).
+    """
+    where = f"robot file '{source}'"
+    try:
+        _unknown(d, _TOP, where)
+        if "urdf" not in d or not isinstance(d["urdf"], str):
+            raise RobotFileError(f"{where}: missing required string field 'urdf'")
+        urdf = resolve_urdf_reference(d["urdf"], source.parent)
+        model = load_urdf_model(urdf)
+        if "gravity" in d:
+            g = np.asarray(d["gravity"], dtype=float)
+            if g.shape != (3,) or not np.all(np.isfinite(g)):
+                raise RobotFileError(
+                    f"{where}: gravity must be 3 numbers [m/s^2], got {d['gravity']!r}"
+                )
+            model.gravity = pin.Motion(g, np.zeros(3))
+        locked = d.get("locked_joints", {})
+        if not isinstance(locked, Mapping):
+            raise RobotFileError(
+                f"{where}: locked_joints must be a table name = value, got {locked!r}"
+            )
+        if locked:
+            model = _lock(model, locked, where)
+        beams = d.get("beam", [])
+        if not isinstance(beams, list):
+            raise RobotFileError(
+                f"{where}: 'beam' must be an array of tables ([[beam]]), got {beams!r}"
+            )
+        tags = [_beam(b, f"{where}: beam[{i}]") for i, b in enumerate(beams)]
+        axes = d.get("task_axes", ["x", "y", "z"])
+        if not isinstance(axes, list) or any(a not in _AXES for a in axes):
+            raise RobotFileError(
+                f"{where}: task_axes must be a list of 'x', 'y', 'z', got {axes!r}"
+            )
+        robot = FlexibleRobot(
+            model,
+            tags,
+            end_effector=d.get("end_effector"),
+            task_axes=[_AXES[a] for a in axes],
+            name=d.get("name"),
+            source=source,
+        )
+    except RobotFileError:
+        raise
+    except FlexpinError as e:
+        raise RobotFileError(f"{where}: {e}") from None
+    except (TypeError, ValueError) as e:
+        raise RobotFileError(f"{where}: invalid value: {e}") from None
+    return robot
+
+
+def _lock(model: pin.Model, locked: Mapping[str, Any], where: str) -> pin.Model:
+    q = pin.neutral(model)
+    ids = []
+    for name, value in locked.items():
+        if not model.existJointName(name):
+            raise RobotFileError(
+                f"{where}: locked_joints: joint '{name}' not in model; joints are: "
+                + ", ".join(model.names[1:])
+            )
+        j = model.getJointId(name)
+        if model.nqs[j] != 1:
+            raise RobotFileError(f"{where}: locked_joints: joint '{name}' is not 1-dof")
+        q[model.idx_qs[j]] = float(value)
+        ids.append(j)
+    return pin.buildReducedModel(model, ids, q)
+
+
+def load_robot(path: str | Path) -> FlexibleRobot:
+    """Load a robot file (TOML) into a :class:`FlexibleRobot`.
+
+    Args:
+        path: The ``.toml`` robot file.
+
+    Raises:
+        RobotFileError: Missing/malformed file or invalid field.
+        UrdfError: The URDF it names is missing, malformed or unsafe.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise RobotFileError(f"robot file '{p}' does not exist or is not a file")
+    try:
+        d = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise RobotFileError(f"robot file '{p}' is not valid TOML: {e}") from None
+    except UnicodeDecodeError as e:
+        raise RobotFileError(f"robot file '{p}' is not UTF-8: {e}") from None
+    return parse_robot_dict(d, p)
