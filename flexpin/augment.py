@@ -95,12 +95,17 @@ def _copy_joint(model: pin.Model, j: int) -> pin.JointModel:
     return jm
 
 
-def build_augmented(model: pin.Model, beams: tuple[BeamGeometry, ...]) -> Augmented:
+def build_augmented(
+    model: pin.Model, beams: tuple[BeamGeometry, ...], frozen: bool = False
+) -> Augmented:
     """Build the augmented model for the rigid ``model`` with flexible ``beams``.
 
     Args:
         model: Rigid Pinocchio model; every joint must be 1-dof.
         beams: Resolved beam tags, at most one per link.
+        frozen: Build the *rigid-equivalent* model instead: the same bodies with every
+            beam undeformed (point masses fixed on the link, children at the
+            undeformed tip); ``S`` is then the selection of ``q_r``.
 
     Returns:
         The :class:`Augmented` tree and the coordinate map ``S``.
@@ -158,7 +163,9 @@ def build_augmented(model: pin.Model, beams: tuple[BeamGeometry, ...]) -> Augmen
             continue
         b = flex[j]
         g = beams[b]
-        _add_beam_bodies(aug, jid, g, int(offsets[b]), n_r, rows, row)
+        _add_beam_bodies(aug, jid, g, int(offsets[b]), n_r, rows, row, frozen)
+        if frozen:
+            continue
         for att in g.attachments:
             att_of[(j, round(att.s, 9))] = _add_attachment(
                 aug, jid, g, att.s, int(offsets[b]), n_r, rows, row
@@ -175,7 +182,7 @@ def build_augmented(model: pin.Model, beams: tuple[BeamGeometry, ...]) -> Augmen
     return Augmented(aug, S, square, link_joints, beam_frames)
 
 
-def _add_beam_bodies(aug, jid, g: BeamGeometry, off, n_r, rows, row) -> None:  # type: ignore[no-untyped-def]
+def _add_beam_bodies(aug, jid, g: BeamGeometry, off, n_r, rows, row, frozen=False) -> None:  # type: ignore[no-untyped-def]
     beam, bodies, R = g.beam, g.bodies, g.R_LB
     rot = beam.rho * g.length if beam.rotary_inertia else 0.0
     sec = beam.section
@@ -199,6 +206,9 @@ def _add_beam_bodies(aug, jid, g: BeamGeometry, off, n_r, rows, row) -> None:  #
     point = lambda m: pin.Inertia(float(m), np.zeros(3), np.zeros((3, 3)))  # noqa: E731
     for k in range(n):
         place = pin.SE3(R, R[:, 0] * bodies.positions[k])
+        if frozen:
+            aug.appendBodyToJoint(jid, point(bodies.masses[k]), place)
+            continue
         ky = aug.addJoint(jid, pin.JointModelPY(), place, f"{beam.link}.body{k + 1}.y")
         rows.append((aug.idx_vs[ky], row(slice(n_r + off, n_r + off + n), bodies.T_inv[k])))
         last = ky
@@ -258,7 +268,7 @@ def _add_frames(model, aug, jmap, flex, beams, att_of) -> dict[str, BeamFrame]: 
             elif s <= _ON_AXIS_TOL and on_axis:
                 append = massive  # at the clamped root: rigid
             elif on_axis and s <= g.length + _ON_AXIS_TOL:
-                pass  # massless frame along the beam: flexpin adds the deflection
+                append = massive  # (frozen model only) else: flexpin adds the deflection
             else:
                 warnings.warn(
                     f"frame '{f.name}' on flexible link '{g.link}' is "
@@ -268,7 +278,9 @@ def _add_frames(model, aug, jmap, flex, beams, att_of) -> dict[str, BeamFrame]: 
                     stacklevel=5,
                 )
                 append = massive
-        new = pin.Frame(f.name, parent, fmap[f.parentFrame], placement, f.type, f.inertia)
+        # buildReducedModel can leave a frame as its own parent: fall back to the universe
+        prev = fmap.get(f.parentFrame, 0) if f.parentFrame < i else 0
+        new = pin.Frame(f.name, parent, prev, placement, f.type, f.inertia)
         fmap[i] = aug.addFrame(new, append)
         if j in flex and parent == jmap[j] and not append:
             g = beams[flex[j]]

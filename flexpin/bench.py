@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -19,7 +21,7 @@ from flexpin.robot import FlexibleRobot
 from flexpin.simulate import default_dt
 from flexpin.urdf_gen import PAPER_5R, PlanarChain, planar_chain_urdf
 
-__all__ = ["BenchRow", "format_table", "run_benchmarks", "time_call"]
+__all__ = ["PANDA_FLEXIBLE", "BenchRow", "format_table", "run_benchmarks", "time_call"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,30 @@ def time_call(fn: Callable[[], object], number: int, repeat: int = 5) -> float:
     return float(best * 1e6)
 
 
+#: The Panda of ``urdf/panda_flexible.toml`` (same fields; a test keeps them equal):
+#: forearm ``panda_link4`` an aluminium tube 60 x 3 mm, 2 planes x 2 modes.
+PANDA_FLEXIBLE: dict[str, Any] = {
+    "name": "panda_flexible",
+    "urdf": "example-robot-data:panda_description/urdf/panda.urdf",
+    "end_effector": "panda_hand_tcp",
+    "task_axes": ["x", "y", "z"],
+    "gravity": [0.0, 0.0, -9.81],
+    "locked_joints": {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+    "beam": [
+        {
+            "link": "panda_link4",
+            "E": 70e9,
+            "rho": 2700.0,
+            "section": {"shape": "tube", "outer_diameter": 0.06, "wall": 0.003},
+            "n_modes": 2,
+            "planes": 2,
+            "damping_ratio": 0.0,
+            "urdf_inertial": "subtract",
+        }
+    ],
+}
+
+
 def _paper_beam(n_modes: int, link: str) -> Beam:
     return Beam(link, E=69e9, rho=2700.0, section=Section.square(0.015), n_modes=n_modes)
 
@@ -80,7 +106,17 @@ def _chain(n_links: int) -> pin.Model:
 
 
 def _row(case: str, model: pin.Model, beams: list[Beam], number: int) -> BenchRow:
-    robot = FlexibleRobot(model, beams, end_effector="ee")
+    return _robot_row(case, FlexibleRobot(model, beams, end_effector="ee"), number)
+
+
+def _panda() -> FlexibleRobot:
+    from flexpin.spec import parse_robot_dict
+
+    return parse_robot_dict(PANDA_FLEXIBLE, Path("<flexpin.bench.PANDA_FLEXIBLE>"))
+
+
+def _robot_row(case: str, robot: FlexibleRobot, number: int) -> BenchRow:
+    model = robot.rigid_model
     rng = np.random.default_rng(0)
     q = np.r_[rng.uniform(-1, 1, robot.n_r), 1e-4 * rng.normal(size=robot.n_f)]
     v = rng.normal(size=robot.n)
@@ -110,7 +146,11 @@ def _row(case: str, model: pin.Model, beams: list[Beam], number: int) -> BenchRo
 
 
 def run_benchmarks(quick: bool = False) -> list[BenchRow]:
-    """Time the paper arm, chains of 5–40 links and 1–8 modes.
+    """Time the paper arm, chains of 5–40 links, 1–8 modes, and intermediate beams.
+
+    The intermediate-beam rows (paper 5R link 3, 10R link 5, the Panda's forearm
+    from example-robot-data) take the CRBA + Cholesky path: no ABA exists when a
+    flexible link carries a chain.
 
     Args:
         quick: Few repetitions (a smoke test, not for reporting).
@@ -146,6 +186,15 @@ def run_benchmarks(quick: bool = False) -> list[BenchRow]:
             number,
         )
     )
+    rows.append(
+        _row(
+            "10R chain, link 5 (intermediate) 2 modes + link 10 2 modes",
+            _chain(10),
+            [replace(steel, link="link5"), _paper_beam(2, "link10")],
+            number // 2,
+        )
+    )
+    rows.append(_robot_row("Panda, link 4 (intermediate) 2 planes x 2 modes", _panda(), number))
     return rows
 
 

@@ -79,8 +79,9 @@ def read_table(path: str | Path, prefix: str, n: int) -> tuple[Array, Array]:
     if bad.size:
         i = int(bad[0])
         raise InputTableError(
-            f"CSV file '{p}', row {i + 3}: time t={t[i + 1]!r} does not increase "
-            f"(previous row has t={t[i]!r}); times must be strictly increasing"
+            # float(): numpy 2 scalars would print as "np.float64(0.1)"
+            f"CSV file '{p}', row {i + 3}: time t={float(t[i + 1])!r} does not increase "
+            f"(previous row has t={float(t[i])!r}); times must be strictly increasing"
         )
     return t, data[:, 1:]
 

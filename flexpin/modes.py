@@ -48,6 +48,14 @@ def _roots(n: int) -> tuple[float, ...]:
     return tuple(out)
 
 
+@cache
+def _gauss_legendre(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    # leggauss(400) is an eigenvalue problem of a 400 x 400 matrix (~20 ms, seconds
+    # when BLAS threads compete for the cores): compute the nodes once per process
+    x, w = np.polynomial.legendre.leggauss(n)
+    return readonly(x), readonly(w)
+
+
 def clamped_free_beta_l(n_modes: int) -> NDArray[np.float64]:
     r"""First ``n_modes`` roots :math:`\beta_i L` of :math:`\cos x \cosh x = -1`.
 
@@ -152,7 +160,7 @@ class ModalIntegrals:
         """Compute the integrals of ``modes`` for mass per length ``rhoA`` [kg/m]."""
         mu = positive(rhoA, "rhoA", "modal integrals")
         L = modes.length
-        xg, wg = np.polynomial.legendre.leggauss(_QUADRATURE_POINTS)
+        xg, wg = _gauss_legendre(_QUADRATURE_POINTS)
         x = 0.5 * L * (xg + 1.0)
         w = 0.5 * L * wg * mu
         phi = modes.phi(x)

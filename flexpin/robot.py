@@ -114,6 +114,7 @@ class FlexibleRobot:
         self._d_diag = np.diag(self.D_f).copy()
         self._tip = self._tip_matrix()
         self.kin = FrameKinematics(self)
+        self._rigid_eq: pin.Model | None = None
         frames = [f.name for f in self.model.frames]
         if end_effector is None:
             end_effector = frames[-1]
@@ -174,6 +175,17 @@ class FlexibleRobot:
         """Split a ``(n,)`` vector into its ``(n_r,)`` and ``(n_f,)`` parts (views)."""
         t = np.asarray(theta)
         return t[: self.n_r], t[self.n_r :]
+
+    def rigid_equivalent_model(self) -> pin.Model:
+        """The robot with every beam frozen undeformed (``q_f = 0``), as a ``pin.Model``.
+
+        Its joints are the ``n_r`` rigid joints (same order), its inertias those of the
+        coupled model at ``q_f = 0`` (the beams' own mass distribution, not the URDF
+        inertial), and it has all the frames of :attr:`model`. Cached; do not modify.
+        """
+        if self._rigid_eq is None:
+            self._rigid_eq = build_augmented(self.rigid_model, self.beams, frozen=True).model
+        return self._rigid_eq
 
     def theta(self, q_r: ArrayLike, q_f: ArrayLike | None = None) -> Array:
         """Stack ``q_r`` (n_r,) and ``q_f`` (n_f,, default zeros) into ``theta`` (n,)."""

@@ -46,15 +46,15 @@ _ENERGY_RTOL = 1e-2
 def default_dt(robot: FlexibleRobot, q_r: ArrayLike | None = None) -> float:
     """Default RK4 step [s]: ``min(1 ms, 0.2 / omega_max)``.
 
-    ``omega_max`` is the highest natural frequency of the arm at ``q_r`` among the
-    clamped-free, locked-joint and free-joint sets (see
-    :meth:`FlexibleRobot.frequencies`). At ``omega dt = 0.2`` RK4's per-period
-    amplitude error is below 1e-5 and its phase error below 1e-4 rad.
+    ``omega_max`` is the highest natural frequency of the arm at ``q_r`` with its
+    joints locked or free (see :meth:`FlexibleRobot.frequencies`; a torque-driven arm
+    lies between the two). At ``omega dt = 0.2`` RK4's amplitude error is about 4e-7
+    and its phase error 3e-6 rad per step on that mode.
     """
     if robot.n_f == 0:
         return 1e-3
     w = robot.frequencies(q_r)
-    w_max = max(float(np.max(x)) for x in w.values())
+    w_max = max(float(np.max(w["locked"])), float(np.max(w["free"])))
     return min(1e-3, STEP_FACTOR / w_max)
 
 
@@ -159,8 +159,12 @@ def simulate(
     if control_dt is not None:
         control_dt = positive(control_dt, "control_dt", "simulate")
         n_steps, h, sub = _grid(t_final, h, control_dt)
-        per = max(1, round((record_dt or control_dt) / control_dt))
-        stride = sub * per
+        if record_dt is None:
+            stride = 1
+        elif record_dt >= control_dt:
+            stride = sub * max(1, round(record_dt / control_dt))
+        else:  # finer than the control period: a divisor of it
+            stride = max(1, sub // max(1, round(control_dt / record_dt)))
     else:
         if record_dt is not None:
             record_dt = positive(record_dt, "record_dt", "simulate")
@@ -203,8 +207,13 @@ def simulate(
     tau = zero
     for step in range(n_steps + 1):
         t = step * h
-        if not held or step % sub == 0:
-            tau = _torque(fn(t, q, v), r)  # held: the controller's sample for [t, t + T_c)
+        if not held or step % sub == 0:  # held: the controller's sample for [t, t + T_c)
+            try:
+                tau = _torque(fn(t, q, v), r)
+            except np.linalg.LinAlgError as e:
+                raise _diverged(robot, t, q, v, f"the torque input failed: {e}", partial()) from None
+            if not math.isfinite(float(tau.sum())):
+                raise _diverged(robot, t, q, v, f"the torque input returned {tau}", partial())
         if step % stride == 0 or step == n_steps:
             T[k_rec], Q[k_rec], V[k_rec], U[k_rec] = t, q, v, tau
             k_rec += 1

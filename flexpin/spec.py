@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from flexpin.beam import Beam, Section
-from flexpin.exceptions import FlexpinError, RobotFileError
+from flexpin.exceptions import FlexpinError, RobotFileError, UrdfError
 from flexpin.paths import resolve_urdf_reference
 from flexpin.robot import FlexibleRobot
 from flexpin.urdf_io import load_urdf_model
@@ -157,7 +157,9 @@ def parse_robot_dict(d: Mapping[str, Any], source: Path) -> FlexibleRobot:
             name=d.get("name"),
             source=source,
         )
-    except RobotFileError:
+    except (RobotFileError, UrdfError):
+        # a bad URDF keeps its own type (load_robot documents UrdfError / UnsafeXmlError);
+        # its message already names the URDF file
         raise
     except FlexpinError as e:
         raise RobotFileError(f"{where}: {e}") from None
@@ -180,7 +182,24 @@ def _lock(model: pin.Model, locked: Mapping[str, Any], where: str) -> pin.Model:
             raise RobotFileError(f"{where}: locked_joints: joint '{name}' is not 1-dof")
         q[model.idx_qs[j]] = float(value)
         ids.append(j)
-    return pin.buildReducedModel(model, ids, q)
+    return _repair_frame_parents(model, pin.buildReducedModel(model, ids, q))
+
+
+def _repair_frame_parents(full: pin.Model, reduced: pin.Model) -> pin.Model:
+    """Fix frames that ``pin.buildReducedModel`` leaves as their own parent.
+
+    Pinocchio (4.1) turns the frame of a locked joint into a FIXED_JOINT frame whose
+    ``parentFrame`` is its own index; every frame must follow its parent. The parent
+    is taken from the full model, by name.
+    """
+    for i, f in enumerate(reduced.frames):
+        if i == 0 or f.parentFrame < i:
+            continue
+        orig = full.frames[full.getFrameId(f.name)]
+        parent = full.frames[orig.parentFrame]
+        f.parentFrame = reduced.getFrameId(parent.name, parent.type)
+        reduced.frames[i] = f
+    return reduced
 
 
 def load_robot(path: str | Path) -> FlexibleRobot:

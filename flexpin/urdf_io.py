@@ -9,16 +9,24 @@ refused before any XML parser expands anything; a malformed document gives a
 from __future__ import annotations
 
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pinocchio as pin
 
-from flexpin.exceptions import UnsafeXmlError, UrdfError
+from flexpin.exceptions import FlexpinWarning, UnsafeXmlError, UrdfError
 
-__all__ = ["MAX_URDF_BYTES", "check_urdf_text", "load_urdf_model", "read_urdf_text"]
+__all__ = [
+    "MAX_URDF_BYTES",
+    "check_urdf_text",
+    "load_urdf_model",
+    "read_urdf_text",
+    "warn_missing_meshes",
+]
 
 MAX_URDF_BYTES = 64 * 1024 * 1024
+_MAX_LISTED = 6  # missing meshes named in the warning
 _DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY|ELEMENT|ATTLIST)", re.IGNORECASE)
 
 
@@ -76,16 +84,23 @@ def check_urdf_text(raw: bytes | str, source: str) -> ET.Element:
     return root
 
 
-def load_urdf_model(path: str | Path) -> pin.Model:
+def load_urdf_model(path: str | Path, *, check_meshes: bool = True) -> pin.Model:
     """Load a URDF file into a rigid ``pin.Model`` (fixed base), safely.
+
+    Meshes are not needed for dynamics and are never read; with ``check_meshes`` a
+    :class:`~flexpin.exceptions.FlexpinWarning` names the links whose mesh files
+    cannot be found (see :mod:`flexpin.meshes`), and the model still loads.
 
     Args:
         path: URDF file path.
+        check_meshes: Warn about mesh references that do not resolve.
 
     Raises:
         UrdfError: See :func:`read_urdf_text`; also if Pinocchio rejects the model.
     """
     text = read_urdf_text(path)
+    if check_meshes:
+        warn_missing_meshes(check_urdf_text(text, str(path)), Path(path))
     try:
         model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as e:
@@ -93,3 +108,28 @@ def load_urdf_model(path: str | Path) -> pin.Model:
     if model.nv == 0:
         raise UrdfError(f"URDF file '{path}': the robot has no movable joint")
     return model
+
+
+def warn_missing_meshes(root: ET.Element, path: Path) -> None:
+    """Warn (:class:`~flexpin.exceptions.FlexpinWarning`) if meshes of a URDF are missing.
+
+    Args:
+        root: The parsed URDF (see :func:`check_urdf_text`).
+        path: The file it was read from (relative and ``package://`` URIs resolve
+            against it, see :func:`flexpin.meshes.package_dirs`).
+    """
+    from flexpin.meshes import missing_meshes_in
+
+    missing = missing_meshes_in(root, path)
+    if not missing:
+        return
+    links = sorted({link for link, _ in missing})
+    listed = "; ".join(f"link '{link}': {uri}" for link, uri in missing[:_MAX_LISTED])
+    more = f"; and {len(missing) - _MAX_LISTED} more" if len(missing) > _MAX_LISTED else ""
+    warnings.warn(
+        f"URDF file '{path}': {len(missing)} mesh file(s) not found for link(s) "
+        f"{', '.join(repr(x) for x in links)} ({listed}{more}). The dynamics do not "
+        f"need meshes (the model is loaded); a viewer will draw those links without them",
+        FlexpinWarning,
+        stacklevel=3,
+    )
