@@ -239,14 +239,14 @@ def simulate(
         if not math.isfinite(float(q.sum() + v.sum())):
             raise _diverged(robot, t + h, q, v, "non-finite state", partial())
         if step % _ENERGY_EVERY == 0 or step == n_steps - 1:
-            e = robot.energy(q, v)
-            if e - e0 - work > _ENERGY_RTOL * (abs(e0) + work_abs) + 1e-9:
+            energy = robot.energy(q, v)
+            if energy - e0 - work > _ENERGY_RTOL * (abs(e0) + work_abs) + 1e-9:
                 raise _diverged(
                     robot,
                     t + h,
                     q,
                     v,
-                    f"energy blow-up: E = {e:.6g} J > E0 + work = {e0 + work:.6g} J",
+                    f"energy blow-up: E = {energy:.6g} J > E0 + work = {e0 + work:.6g} J",
                     partial(),
                 )
         if progress is not None and step % 500 == 0:

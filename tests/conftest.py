@@ -1,0 +1,99 @@
+"""Shared fixtures: data from the repository's ``urdf/`` folder (never the network)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pinocchio as pin
+import pytest
+
+from flexpin import Beam, FlexibleRobot, Section
+from flexpin.spec import load_robot
+from flexpin.urdf_io import load_urdf_model
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+# the analytic reference lives next to the tests (tests/ is not a package)
+if str(Path(__file__).resolve().parent) not in sys.path:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    """The source checkout (holds ``urdf/``)."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def urdf_dir(repo_root: Path) -> Path:
+    """The repository's ``urdf/`` data folder."""
+    return repo_root / "urdf"
+
+
+@pytest.fixture(scope="session")
+def paper_urdf(urdf_dir: Path) -> Path:
+    """The paper's rigid 5R arm (``urdf/planar_5r.urdf``)."""
+    return urdf_dir / "planar_5r.urdf"
+
+
+@pytest.fixture(scope="session")
+def paper_toml(urdf_dir: Path) -> Path:
+    """The paper's arm with link 5 flexible (``urdf/planar_5r.toml``)."""
+    return urdf_dir / "planar_5r.toml"
+
+
+@pytest.fixture
+def rigid_model(paper_urdf: Path) -> pin.Model:
+    """A fresh rigid Pinocchio model of the 5R arm."""
+    return load_urdf_model(paper_urdf)
+
+
+@pytest.fixture(scope="session")
+def paper_robot(paper_toml: Path) -> FlexibleRobot:
+    """The paper's coupled model: link 5 aluminium, 2 in-plane modes (read-only use)."""
+    return load_robot(paper_toml)
+
+
+@pytest.fixture(scope="session")
+def paper_beam() -> Beam:
+    """Link 5 of the paper (section 5): E = 69 GPa, rho = 2700, A = 0.000225 m^2."""
+    return Beam("link5", E=69e9, rho=2700.0, section=Section.square(0.015), n_modes=2)
+
+
+@pytest.fixture(scope="session")
+def steel_link3_beam() -> Beam:
+    """Link 3 as a steel-like beam with the rigid links' section (A = 0.00045 m^2)."""
+    return Beam("link3", E=200e9, rho=8000.0, section=Section.square(math.sqrt(0.00045)))
+
+
+@pytest.fixture(scope="session")
+def make_robot(paper_urdf: Path) -> Callable[..., FlexibleRobot]:
+    """Factory: the 5R arm with the given beam tags (end-effector ``ee``, task x-y)."""
+
+    def make(*beams: Beam, task_axes: tuple[int, ...] = (0, 1)) -> FlexibleRobot:
+        return FlexibleRobot(
+            load_urdf_model(paper_urdf), beams, end_effector="ee", task_axes=task_axes
+        )
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def flex35_robot(
+    make_robot: Callable[..., FlexibleRobot], steel_link3_beam: Beam, paper_beam: Beam
+) -> FlexibleRobot:
+    """Two flexible links: link 3 (intermediate, steel) and link 5 (paper)."""
+    return make_robot(steel_link3_beam, paper_beam)
+
+
+@pytest.fixture(scope="session")
+def two_plane_robot(
+    make_robot: Callable[..., FlexibleRobot], steel_link3_beam: Beam, paper_beam: Beam
+) -> FlexibleRobot:
+    """Link 3 and link 5 bending in both planes (3-D motion of the outer links)."""
+    from dataclasses import replace
+
+    return make_robot(replace(steel_link3_beam, planes=2), replace(paper_beam, planes=2))
