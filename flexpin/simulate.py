@@ -211,7 +211,9 @@ def simulate(
             try:
                 tau = _torque(fn(t, q, v), r)
             except np.linalg.LinAlgError as e:
-                raise _diverged(robot, t, q, v, f"the torque input failed: {e}", partial()) from None
+                raise _diverged(
+                    robot, t, q, v, f"the torque input failed: {e}", partial()
+                ) from None
             if not math.isfinite(float(tau.sum())):
                 raise _diverged(robot, t, q, v, f"the torque input returned {tau}", partial())
         if step % stride == 0 or step == n_steps:

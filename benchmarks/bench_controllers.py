@@ -1,0 +1,117 @@
+"""Controller cost per step next to pin.aba (same run), and closed-loop real-time factors.
+
+Usage: OPENBLAS_NUM_THREADS=1 python benchmarks/bench_controllers.py [--quick] [--json]
+
+Each controller is timed on the paper arm at a mid-manoeuvre state (best of 5 repeats of
+N calls); the closed-loop figure is the wall time of the 6 s eq. (27) run at 1 kHz with
+the recommended controller (planning excluded), with flexpin's default plant step and
+with three RK4 steps per control period.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from controllers import NullSpaceController, PaperController, computed_torque, planned_controller
+from controllers.closed_loop import run_closed_loop
+from controllers.reproduction import PAPER_Q0_DEG, manoeuvres
+from flexpin.bench import time_call
+from flexpin.paths import repository_root
+from flexpin.spec import load_robot
+
+
+def main(quick: bool = False) -> dict[str, Any]:
+    warnings.simplefilter("ignore")
+    robot = load_robot(repository_root() / "urdf" / "planar_5r.toml")
+    q0 = np.deg2rad(PAPER_Q0_DEG)
+    traj = manoeuvres(robot, q0)["bang-bang"]
+    rng = np.random.default_rng(0)
+    q = np.concatenate([q0 + 0.05 * rng.normal(size=5), 1e-5 * rng.normal(size=2)])
+    v = np.concatenate([0.5 * rng.normal(size=5), 1e-3 * rng.normal(size=2)])
+    number = 200 if quick else 2000
+    rigid = robot.rigid_model
+    data = rigid.createData()
+    zero = np.zeros(5)
+    aba = time_call(lambda: pin.aba(rigid, data, q0, zero, zero), 20 * number)
+    ctrls = {
+        "paper case 1 (decoupled, as written)": PaperController(robot, traj, case=1),
+        "paper case 2 (damping), equivalent-rigid": PaperController(
+            robot,
+            traj,
+            case=2,
+            vibration="damping",
+            coordinates="equivalent-rigid",
+            self_motion_damping=20.0,
+            posture_stiffness=25.0,
+        ),
+        "computed torque, equivalent-rigid": computed_torque(
+            robot, traj, coordinates="equivalent-rigid"
+        ),
+        "full null space, modal damping": NullSpaceController(robot, traj),
+        "planned orientation + modal damping": planned_controller(
+            robot, traj, q0, posture_stiffness=25.0, xi_d=0.4
+        ),
+    }
+    rows = []
+    for name, c in ctrls.items():
+        c.compute(1.0, q, v)
+        us = time_call(lambda c=c: c.compute(1.0, q, v), number)
+        rows.append({"controller": name, "us_per_step": us, "ratio_to_aba": us / aba})
+    rec = ctrls["planned orientation + modal damping"]
+    loops = []
+    for label, dt in (("default plant step", None), ("3 RK4 steps per control period", 1e-3 / 3)):
+        t0 = time.perf_counter()
+        res = run_closed_loop(robot, rec, q0, 1.0 if quick else 6.0, dt=dt)
+        wall = time.perf_counter() - t0
+        loops.append(
+            {
+                "plant": label,
+                "dt_s": res.meta["dt_s"],
+                "simulated_s": float(res.t[-1]),
+                "wall_s": wall,
+                "real_time_factor": float(res.t[-1]) / wall,
+                "peak_deflection_m": res.max_tip_deflection(0, 5),
+            }
+        )
+    return {"aba_us": aba, "controllers": rows, "closed_loop": loops}
+
+
+def format_report(r: dict[str, Any]) -> str:
+    lines = [
+        f"pin.aba on the rigid 5R: {r['aba_us']:.2f} us",
+        "",
+        "| controller | us / step | x pin.aba |",
+        "|---|---|---|",
+    ]
+    lines += [
+        f"| {c['controller']} | {c['us_per_step']:.1f} | {c['ratio_to_aba']:.0f} |"
+        for c in r["controllers"]
+    ]
+    lines += [
+        "",
+        "| closed loop (recommended) | plant dt [s] | simulated [s] | wall [s] | "
+        "x real time | peak defl. [mm] |",
+        "|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {x['plant']} | {x['dt_s']:.3g} | {x['simulated_s']:.1f} | {x['wall_s']:.2f} | "
+        f"{x['real_time_factor']:.1f} | {1e3 * x['peak_deflection_m']:.4f} |"
+        for x in r["closed_loop"]
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions, 1 s closed loop")
+    ap.add_argument("--json", action="store_true", help="JSON output")
+    a = ap.parse_args()
+    report = main(quick=a.quick)
+    print(json.dumps(report, indent=2) if a.json else format_report(report))

@@ -1,0 +1,140 @@
+"""Figures of the reproduction, after the paper's Fig. 3–6 (matplotlib, imported here only)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from controllers.reproduction import Row
+from flexpin.result import Result
+from flexpin.robot import FlexibleRobot
+
+__all__ = ["write_figures"]
+
+
+def _plt():  # type: ignore[no-untyped-def]
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:  # pragma: no cover - matplotlib is a dependency
+        raise ImportError("figures need matplotlib: pip install matplotlib") from e
+    return plt
+
+
+def fig_deflection(rows: Sequence[Row], results: dict[tuple[str, str], Result], path: Path) -> None:
+    """Fig. 3: tip deflection vs time, every controller, one panel per manoeuvre."""
+    plt = _plt()
+    mans = sorted({r.manoeuvre for r in rows}, key=lambda m: m != "bang-bang")
+    fig, axes = plt.subplots(len(mans), 1, figsize=(10, 4.2 * len(mans)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, man in zip(axes, mans, strict=True):
+        stable = [r for r in rows if r.manoeuvre == man and r.diverged_at is None]
+        lim = max((r.peak_deflection_m or 0.0) for r in stable) * 1e3 * 1.15 if stable else 1.0
+        for r in rows:
+            if r.manoeuvre != man:
+                continue
+            res = results[(r.controller, man)]
+            label = r.controller + (
+                "" if r.diverged_at is None else f" (diverged at {r.diverged_at:.2f} s)"
+            )
+            style = "-" if r.diverged_at is None else ":"
+            ax.plot(res.t, 1e3 * res.tip_deflection[:, 0], style, lw=1.0, label=label)
+        ax.set_ylim(-lim, lim)
+        ax.set_ylabel("tip deflection [mm]")
+        ax.set_title(f"End-effector deformation, {man} manoeuvre (diverged runs dotted, clipped)")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=6, ncol=2, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def fig_torques(res: Result, title: str, path: Path) -> None:
+    """Fig. 4/5: joint torque profiles of one run."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for j, name in enumerate(res.joint_names):
+        ax.plot(res.t, res.tau[:, j], lw=1.0, label=f"tau_{j + 1} ({name})")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("torque [N m]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def fig_configurations(
+    robot: FlexibleRobot, runs: Sequence[tuple[str, Result]], path: Path, every: float = 0.5
+) -> None:
+    """Fig. 6: stroboscopic arm configurations (rigid links; beams drawn undeformed)."""
+    import pinocchio as pin
+
+    plt = _plt()
+    model = robot.rigid_equivalent_model()
+    data = model.createData()
+    ax_ = list(robot.task_axes)
+    fig, ax = plt.subplots(figsize=(7, 7))
+    styles = [("k", "-"), ("r", "--"), ("b", ":")]
+    for (label, res), (color, ls) in zip(runs, styles, strict=False):
+        for k, t in enumerate(np.arange(0.0, res.t[-1] + 1e-9, every)):
+            i = int(np.argmin(np.abs(res.t - t)))
+            pin.forwardKinematics(model, data, res.q_r[i])
+            pin.updateFramePlacements(model, data)
+            pts = [np.zeros(3)] + [data.oMi[j].translation for j in range(1, model.njoints)]
+            pts.append(data.oMf[model.getFrameId(robot.end_effector)].translation)
+            P = np.array(pts)[:, ax_]
+            ax.plot(
+                P[:, 0],
+                P[:, 1],
+                color=color,
+                ls=ls,
+                lw=0.8,
+                marker="o",
+                ms=2,
+                label=label if k == 0 else None,
+            )
+        ax.plot(res.ee[:, ax_[0]], res.ee[:, ax_[1]], color=color, lw=0.5, alpha=0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"Arm configurations every {every} s")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def write_figures(
+    robot: FlexibleRobot,
+    rows: Sequence[Row],
+    results: dict[tuple[str, str], Result],
+    out_dir: Path,
+    torque_cases: Sequence[str],
+    configuration_cases: Sequence[str],
+) -> list[Path]:
+    """Write fig3–fig6 PNGs to ``out_dir``; returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "fig3_deflection.png"]
+    fig_deflection(rows, results, paths[0])
+    for k, name in enumerate(torque_cases):
+        res = results.get((name, "bang-bang"))
+        if res is not None:
+            p = out_dir / f"fig{4 + k}_torques.png"
+            fig_torques(res, f"Control torques, {name} (bang-bang)", p)
+            paths.append(p)
+    runs = [
+        (n, results[(n, "bang-bang")]) for n in configuration_cases if (n, "bang-bang") in results
+    ]
+    if runs:
+        p = out_dir / "fig6_configurations.png"
+        fig_configurations(robot, runs, p)
+        paths.append(p)
+    return paths

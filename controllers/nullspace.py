@@ -1,0 +1,209 @@
+r"""Prioritised redundancy resolution at the acceleration level: task, vibration, self-motion.
+
+.. math::
+
+    \ddot q_r = \ddot q_1 + N\ddot q_s + \Delta_v,\qquad
+    \ddot q_1 = \bar J(\ddot x_{cmd} - \dot J_r\dot q_r),\quad
+    \bar J = W^{-1}J_r^T(J_r W^{-1}J_r^T)^{-1},\quad N = I - \bar J J_r,
+
+where :math:`W` is the model's joint inertia (dynamically consistent) or :math:`I`, and
+:math:`\ddot q_s = -k_N\dot q_r - k_P(q_r - q_{ref})` is the self-motion objective. The
+vibration correction :math:`\Delta_v` lies in the kinematic null space
+:math:`P = I - J_r^+J_r` (the whole :math:`(n_r - n_t)`-dimensional self-motion space); the
+modes obey :math:`\ddot\phi = G\ddot q_r + a`, so with :math:`A = GP`:
+
+* ``vibration="modal"`` (recommended): :math:`\Delta_v = -A^T diag(2\sigma_i/\|A_i\|^2)\dot\phi`
+  (:func:`modal_damping`): each mode decays at :math:`\sigma_i = \min(\xi_i^d\omega_i,
+  \sigma_{max})` to first order, whatever its authority;
+* ``vibration="damping"``: :math:`\Delta_v = A^T(AA^T + \lambda^2 I)^{-1}(b - AN\ddot q_s)`,
+  :math:`b = (D_\phi - D^d_\phi)\dot\phi` — vibration first, regularised towards the
+  self-motion objective;
+* ``vibration="paper"``: the same with :math:`b = -D^d_\phi\dot\phi - K_\phi\phi - a - G\ddot q_1`
+  (impose eq. 22, i.e. also cancel the exciting force);
+* ``vibration="none"``.
+
+Torques from the model's inverse dynamics :math:`\tau = M_{eff}\ddot q_r + b_r`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.base import Controller, Diagnostics, Gains
+from controllers.linalg import spd_solve
+from controllers.paper import VibrationSettings, _check_nonneg
+from controllers.terms import TermEvaluator, Terms
+from controllers.trajectory import TaskTrajectory
+from flexpin._validate import vector
+from flexpin.exceptions import ControllerError
+from flexpin.robot import FlexibleRobot
+
+__all__ = ["NullSpaceController", "modal_damping"]
+
+Array = NDArray[np.float64]
+_VIBRATION = ("modal", "damping", "paper", "none")
+_EMPTY = np.zeros(0)
+
+
+def modal_damping(A: Array, phid: Array, sigma: Array) -> Array:
+    r"""Rate-normalised transpose feedback :math:`-A^T diag(2\sigma_i/\|A_i\|^2)\dot\phi`.
+
+    With :math:`\ddot\phi \mathrel{+}= A\,\Delta`, mode ``i`` gets the decay rate
+    :math:`\sigma_i` to first order (its cross terms act off resonance when the modal
+    frequencies are well separated). Modes without authority (``||A_i||^2`` below
+    1e-18 of the largest) are left alone.
+
+    Args:
+        A: ``(k, p)`` modal accelerations per unit of the correction.
+        phid: ``(k,)`` modal rates.
+        sigma: ``(k,)`` desired decay rates [1/s].
+
+    Returns:
+        ``(p,)`` the correction.
+    """
+    n2 = (A * A).sum(axis=1)
+    w = 2.0 * sigma / np.maximum(n2, 1e-300)
+    if n2.size and n2.min() <= 1e-18 * n2.max():
+        w[n2 <= 1e-18 * n2.max()] = 0.0
+    return -(A.T @ (w * phid))
+
+
+class NullSpaceController(Controller):
+    """Task exact, vibration in the self-motion space first, self-motion damped last.
+
+    Args:
+        robot: The controller's model.
+        trajectory: Desired end-effector motion.
+        gains: Outer-loop PD gains.
+        model: ``"decoupled"`` or ``"exact"`` (see :mod:`controllers.terms`).
+        coordinates: ``"joint"`` or ``"equivalent-rigid"`` (decoupled model).
+        weight: ``"inertia"`` (dynamically consistent) or ``"identity"`` (kinematic
+            pseudo-inverse, as in Bian 2011 / Gao 2017).
+        vibration: ``"modal"``, ``"damping"``, ``"paper"`` or ``"none"``.
+        xi_d: Desired modal damping ratio(s).
+        max_decay_rate: Cap of the modal decay rates [1/s] (default ``0.15 /
+            control_dt``: a sampled loop gain of 0.3 per mode).
+        dls_damping: lambda as a fraction of the largest singular value of ``A`` at
+            the first step (``"damping"``/``"paper"``).
+        self_motion_damping: k_N [1/s].
+        posture_stiffness: k_P [1/s^2].
+        q_ref: ``(n_r,)`` posture [rad] (default: the first state seen).
+        control_dt: Control period [s].
+        predict: Half-period prediction of the modal state.
+        extra_task: Optional ``extra_task(t, terms) -> (J_e (k, n_r), a_e (k,))``: more
+            rows solved exactly together with the task (``J_e qdd = a_e``), e.g. the
+            planned orientation of the flexible link; the vibration term still acts in
+            the null space of the end-effector task alone.
+        name: Label for tables.
+    """
+
+    def __init__(
+        self,
+        robot: FlexibleRobot,
+        trajectory: TaskTrajectory,
+        *,
+        gains: Gains | None = None,
+        model: str = "decoupled",
+        coordinates: str = "equivalent-rigid",
+        weight: str = "inertia",
+        vibration: str = "modal",
+        xi_d: float | Sequence[float] = 0.2,
+        max_decay_rate: float | None = None,
+        dls_damping: float = 0.1,
+        self_motion_damping: float = 5.0,
+        posture_stiffness: float = 0.0,
+        q_ref: ArrayLike | None = None,
+        control_dt: float = 1e-3,
+        predict: bool = True,
+        extra_task: Callable[[float, Terms], tuple[Array, Array]] | None = None,
+        name: str | None = None,
+    ) -> None:
+        self.name = name or f"null space ({vibration})"
+        self.extra_task = extra_task
+        super().__init__(robot, trajectory, gains)
+        if weight not in ("inertia", "identity"):
+            raise ControllerError(
+                f"{self.name}: weight must be 'inertia' or 'identity', got {weight!r}"
+            )
+        if vibration not in _VIBRATION:
+            raise ControllerError(
+                f"{self.name}: vibration must be one of {_VIBRATION}, got {vibration!r}"
+            )
+        _check_nonneg(
+            self.name,
+            dls_damping=dls_damping,
+            self_motion_damping=self_motion_damping,
+            posture_stiffness=posture_stiffness,
+        )
+        if robot.n_r - robot.n_t < 1:
+            raise ControllerError(
+                f"{self.name}: the robot has no redundancy (n_r = {robot.n_r}, n_t = {robot.n_t})"
+            )
+        if vibration != "none" and robot.n_f == 0:
+            raise ControllerError(f"{self.name}: vibration control needs flexible links (n_f = 0)")
+        self.terms = TermEvaluator(robot, model, coordinates)
+        self.vib = VibrationSettings(robot.n_f, xi_d, control_dt, 0.8, predict, self.name)
+        self.weight, self.vibration = weight, vibration
+        self.sigma_max = 0.15 / control_dt if max_decay_rate is None else float(max_decay_rate)
+        self.dls_ratio = dls_damping
+        self.k_N, self.k_P = self_motion_damping, posture_stiffness
+        self._q_ref0 = None if q_ref is None else vector(q_ref, robot.n_r, "q_ref")
+        self.q_ref = self._q_ref0
+        self._lambda: float | None = None
+        self._eye = np.eye(robot.n_r)
+
+    def reset(self) -> None:
+        """Clear logs, the DLS scale and the default posture."""
+        super().reset()
+        self._lambda = None
+        self.q_ref = self._q_ref0
+        self.terms.reset()
+
+    def compute(self, t: float, q: Array, v: Array) -> tuple[Array, Diagnostics]:
+        """See :class:`~controllers.base.Controller`."""
+        T = self.terms(q, v)
+        if self.q_ref is None:
+            self.q_ref = T.q_r.copy()
+        J = T.J
+        Ja, rhs = J, self.x_cmd(t, T.x, T.xd) - T.Jdv
+        if self.extra_task is not None:
+            J_e, a_e = self.extra_task(t, T)
+            Ja, rhs = np.vstack([J, J_e]), np.concatenate([rhs, a_e])
+        WiJT = spd_solve(T.M_eff, Ja.T) if self.weight == "inertia" else Ja.T
+        X = spd_solve(Ja @ WiJT, np.column_stack([rhs, Ja]))
+        qdd1 = WiJT @ X[:, 0]
+        N = self._eye - WiJT @ X[:, 1:]
+        null_s = N @ (-self.k_N * T.v_r - self.k_P * (T.q_r - self.q_ref))
+        qdd = qdd1 + null_s
+        P = self._eye - J.T @ spd_solve(J @ J.T, J)  # kinematic null-space projector
+        residual = float("nan")
+        if self.vibration != "none":
+            bas = self.terms.basis
+            sel = bas.omega < self.vib.omega_max
+            every = bool(sel.all())
+            phi, phid = self.vib.state(T, bas)
+            A = T.G @ P if every else (T.G @ P)[sel]
+            if self.vibration == "modal":
+                sigma = np.minimum(self.vib.xi_d * bas.omega, self.sigma_max)
+                qdd = qdd + modal_damping(
+                    A, phid if every else phid[sel], sigma if every else sigma[sel]
+                )
+            else:
+                D_d = 2.0 * self.vib.xi_d * bas.omega
+                if self.vibration == "damping":  # the self-motion's modal effect = damping
+                    b = ((bas.D_phi - D_d) * phid)[sel]
+                else:  # impose eq. (22) on the total modal acceleration
+                    b = (-D_d * phid - bas.K_phi * phi - T.a - T.G @ qdd1)[sel]
+                if self._lambda is None:
+                    self._lambda = self.dls_ratio * float(np.linalg.norm(A, 2))
+                AAt = A @ A.T
+                corr = A.T @ spd_solve(AAt + self._lambda**2 * np.eye(AAt.shape[0]), b - A @ null_s)
+                qdd = qdd + corr
+                residual = float(np.linalg.norm(A @ (null_s + corr) - b))
+        tau = T.M_eff @ qdd + T.b_r
+        vn = P @ T.v_r
+        return tau, Diagnostics(_EMPTY, residual, -1, float("nan"), math.sqrt(float(vn @ vn)))

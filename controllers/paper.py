@@ -1,0 +1,411 @@
+r"""The paper's redundancy-resolution law, eq. (9)–(14) and (23)–(26), and its variants.
+
+Per control step, with the terms of :mod:`controllers.terms`:
+
+.. math::
+
+    \ddot x_{cmd} = \ddot x_d + K_d(\dot x_d - \dot x) + K_p(x_d - x),\qquad
+    \tau_r = -\vartheta_{\tau_r}^+\chi
+             + (I - \vartheta_{\tau_r}^+\vartheta_{\tau_r})\tau_\varepsilon
+    \ (14),\qquad
+    \tau_i = \vartheta_{\tau_i}^{-1}(\ddot x_{cmd} - \chi - \vartheta_{\tau_r}\tau_r)\ (11),
+
+which is :math:`\tau_i = \vartheta_{\tau_i}^{-1}\ddot x_{cmd}` when :math:`\chi` is cancelled
+(13). Case 1: :math:`\tau_\varepsilon = 0`. Case 2: :math:`\tau_\varepsilon = A^+B` (26,
+:math:`\tau_{\varepsilon,0} = 0`) with
+
+.. math::
+
+    A = G_{\phi,r}(I - \vartheta_{\tau_r}^+\vartheta_{\tau_r})\ (24),\qquad
+    B = \ddot\phi^{des} - a_\phi - G_\phi\tau^{nom}\ (25),
+
+:math:`\ddot\phi^{des} = -D^d_\phi\dot\phi - K_\phi\phi` (eq. 21–22, ``vibration="paper"``;
+this is eq. 25 with the :math:`-\mu_{\tau_i}\tau_i` typo fixed, see NOTES.md) or
+:math:`B = (D_\phi - D^d_\phi)\dot\phi` (``vibration="damping"``: damp without cancelling
+the exciting force :math:`F_{M,n}`). :math:`A^+B` is a rank-aware least-squares solution
+(``solver="lstsq"``) or damped least squares (``solver="dls"``).
+
+Robust variants, each a named option: ``self_motion_damping`` /
+``posture_stiffness`` (a dynamically consistent null-space term
+:math:`N^T M_{eff} N(-k_N\dot q_r - k_P(q_r - q_{ref}))`, :math:`J_r M_{eff}^{-1}N^T = 0`),
+``solver="dls"``, ``model="exact"`` (the coupled model instead of eq. 2),
+``coordinates="equivalent-rigid"`` (see :func:`~controllers.terms.equivalent_rigid`),
+``split="auto"`` (best-conditioned :math:`\vartheta_{\tau_i}`).
+
+Secondary task (case 2, ``secondary=``, e.g. :class:`PostureTask`): the arbitrary
+:math:`\tau_{\varepsilon,0}` of eq. (26), :math:`\tau_\varepsilon^* = A^+B + (I - A^+A)
+\tau_{\varepsilon,0}`, chosen so that the torque it adds, :math:`Z\tau_{\varepsilon,0}`,
+best realises a desired joint acceleration :math:`\ddot q_2` (least squares,
+:math:`Z\tau_{\varepsilon,0} = UU^T M_{eff}\ddot q_2` with :math:`U` an orthonormal basis
+of :math:`\mathrm{range}(Z)`). ``secondary_space="paper"``: :math:`Z = E_r N_r(I - A^+A)`
+as written (:math:`E_r` places the redundant joints), of dimension
+:math:`m - n_t - \mathrm{rank}(A)` — zero on the paper's arm; ``"task-null"``: the
+whole task-null torque space, :math:`Z = Z_0(I - A_0^+A_0)` with :math:`Z_0` a basis of
+:math:`\mathrm{null}(\vartheta)` and :math:`A_0 = G_\phi Z_0`, of dimension
+:math:`n_r - n_t - \mathrm{rank}(A_0)`. Either way :math:`\vartheta Z = 0` (the
+end-effector acceleration is unchanged) and the modal accelerations of the controlled
+modes are unchanged (:math:`AZ = 0`, resp. :math:`G_\phi Z = 0`), so the vibration
+objective keeps its optimum: the secondary task has the lowest priority.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.base import Controller, Diagnostics, Gains
+from controllers.linalg import RANK_RTOL, damped_lstsq, lstsq_rank, null_basis, solve, spd_solve
+from controllers.split import AutoSplit, make_split
+from controllers.terms import TermEvaluator, Terms
+from controllers.trajectory import TaskTrajectory
+from flexpin._validate import vector
+from flexpin.exceptions import ControllerError
+from flexpin.robot import FlexibleRobot
+
+__all__ = ["PaperController", "PostureTask", "VibrationSettings"]
+
+Array = NDArray[np.float64]
+_COND_WARN = 1e6
+_COND_FAIL = 1e12
+
+
+class VibrationSettings:
+    """Modal-damping settings shared by the vibration-reducing laws.
+
+    Args:
+        n_f: Number of modal coordinates.
+        xi_d: Desired modal damping ratio(s) xi_i^d (eq. 22).
+        control_dt: Control period the law is designed for [s].
+        mode_fraction: Modes faster than ``mode_fraction * pi / control_dt`` are left
+            passive (a zero-order hold cannot act on them).
+        predict: Use the modal state predicted half a control period ahead (free
+            modal motion), compensating the hold's delay.
+        where: Owner's name for messages.
+    """
+
+    def __init__(
+        self,
+        n_f: int,
+        xi_d: float | Sequence[float],
+        control_dt: float,
+        mode_fraction: float,
+        predict: bool,
+        where: str,
+    ) -> None:
+        xi = np.broadcast_to(np.asarray(xi_d, dtype=float), (n_f,)).copy()
+        if np.any(xi < 0) or not np.all(np.isfinite(xi)):
+            raise ControllerError(f"{where}: xi_d must be >= 0, got {xi_d!r}")
+        if not (np.isfinite(control_dt) and control_dt > 0 and 0 < mode_fraction <= 1):
+            raise ControllerError(
+                f"{where}: need control_dt > 0 and 0 < mode_fraction <= 1, got "
+                f"{control_dt!r}, {mode_fraction!r}"
+            )
+        self.xi_d = xi
+        self.control_dt = control_dt
+        self.omega_max = mode_fraction * np.pi / control_dt
+        self.predict = predict
+
+    def state(self, T: Terms, basis: object) -> tuple[Array, Array]:
+        """Modal ``(phi, phid)`` used by the law (predicted if asked)."""
+        if self.predict:
+            return basis.predict(T.phi, T.phid, 0.5 * self.control_dt)  # type: ignore[attr-defined, no-any-return]
+        return T.phi, T.phid
+
+
+def _check_nonneg(where: str, **vals: float) -> None:
+    for k, val in vals.items():
+        if not np.isfinite(val) or val < 0:
+            raise ControllerError(f"{where}: {k} must be >= 0, got {val!r}")
+
+
+@dataclass(frozen=True)
+class PostureTask:
+    r"""Secondary task: back to a posture, away from joint limits (a joint acceleration).
+
+    .. math::
+
+        \ddot q_2 = -k_P(q_r - q_{ref}) - k_D\dot q_r
+            + k_L\,[\max(0, \delta - (q_r - q_{lo})) - \max(0, \delta - (q_{hi} - q_r))]
+
+    Attributes:
+        q_ref: ``(n_r,)`` posture [rad].
+        stiffness: k_P [1/s^2].
+        damping: k_D [1/s].
+        lower: ``(n_r,)`` joint lower limits [rad] (``None``: no limit term).
+        upper: ``(n_r,)`` joint upper limits [rad].
+        margin: delta, distance from a limit where the repulsion starts [rad].
+        limit_gain: k_L [1/s^2].
+    """
+
+    q_ref: Array
+    stiffness: float = 25.0
+    damping: float = 0.0
+    lower: Array | None = None
+    upper: Array | None = None
+    margin: float = 0.2
+    limit_gain: float = 100.0
+
+    def __post_init__(self) -> None:
+        q = vector(self.q_ref, None, "posture task: q_ref")
+        object.__setattr__(self, "q_ref", q)
+        _check_nonneg(
+            "posture task",
+            stiffness=self.stiffness,
+            damping=self.damping,
+            margin=self.margin,
+            limit_gain=self.limit_gain,
+        )
+        if (self.lower is None) != (self.upper is None):
+            raise ControllerError(
+                "posture task: give both lower and upper joint limits, or neither"
+            )
+        if self.lower is not None and self.upper is not None:
+            lo = vector(self.lower, q.size, "posture task: lower")
+            hi = vector(self.upper, q.size, "posture task: upper")
+            if np.any(lo >= hi):
+                j = int(np.argmax(lo >= hi))
+                raise ControllerError(
+                    f"posture task: lower >= upper at joint {j} ({lo[j]!r} >= {hi[j]!r})"
+                )
+            object.__setattr__(self, "lower", lo)
+            object.__setattr__(self, "upper", hi)
+
+    def __call__(self, T: Terms) -> Array:
+        """``q_ddot_2`` ``(n_r,)`` [rad/s^2] at the controller's state ``T``."""
+        q = T.q_r
+        if q.shape != self.q_ref.shape:
+            raise ControllerError(
+                f"posture task: q_ref has shape {self.q_ref.shape}, the robot {q.shape}"
+            )
+        qdd = -self.stiffness * (q - self.q_ref) - self.damping * T.v_r
+        if self.lower is not None and self.upper is not None:
+            qdd += self.limit_gain * (
+                np.maximum(0.0, self.margin - (q - self.lower))
+                - np.maximum(0.0, self.margin - (self.upper - q))
+            )
+        return qdd
+
+
+class PaperController(Controller):
+    """Feedback linearisation through redundancy resolution, with vibration damping.
+
+    Args:
+        robot: The controller's model.
+        trajectory: Desired end-effector motion.
+        case: 1 (tau_eps = 0) or 2 (tau_eps from eq. 26).
+        split: Task joints (names or indices), ``None`` (first n_t joints: the
+            paper's tau_1, tau_2) or ``"auto"``.
+        gains: Outer-loop PD gains.
+        xi_d: Desired modal damping ratio(s) of eq. (22).
+        model: ``"decoupled"`` (eq. 2, the paper) or ``"exact"``.
+        coordinates: ``"joint"`` (the paper) or ``"equivalent-rigid"``.
+        solver: ``"lstsq"`` (rank-aware, eq. 26) or ``"dls"``.
+        dls_damping: DLS damping as a fraction of the largest singular value of ``A``
+            at the first step (then held as an absolute damping).
+        self_motion_damping: k_N [1/s] of the null-space term (0: the paper).
+        posture_stiffness: k_P [1/s^2] of the null-space term (0: the paper).
+        q_ref: ``(n_r,)`` posture for k_P [rad] (default: the first state seen).
+        vibration: ``"paper"`` or ``"damping"``.
+        control_dt: Control period [s] (modes above 0.8 pi / control_dt stay passive).
+        predict: Half-period prediction of the modal state.
+        secondary: Case 2: ``secondary(terms) -> q_ddot_2`` ``(n_r,)``, the secondary
+            task realised through tau_eps0 of eq. (26) (e.g. :class:`PostureTask`).
+        secondary_space: ``"paper"`` (eq. 26 as written) or ``"task-null"`` (see the
+            module docstring).
+        name: Label for tables.
+    """
+
+    def __init__(
+        self,
+        robot: FlexibleRobot,
+        trajectory: TaskTrajectory,
+        *,
+        case: int = 1,
+        split: Sequence[int | str] | str | None = None,
+        gains: Gains | None = None,
+        xi_d: float | Sequence[float] = 0.5,
+        model: str = "decoupled",
+        coordinates: str = "joint",
+        solver: str = "lstsq",
+        dls_damping: float = 0.1,
+        self_motion_damping: float = 0.0,
+        posture_stiffness: float = 0.0,
+        q_ref: ArrayLike | None = None,
+        vibration: str = "paper",
+        control_dt: float = 1e-3,
+        predict: bool = True,
+        secondary: Callable[[Terms], Array] | None = None,
+        secondary_space: str = "paper",
+        name: str | None = None,
+    ) -> None:
+        self.name = name or f"paper case {case}"
+        super().__init__(robot, trajectory, gains)
+        if case not in (1, 2):
+            raise ControllerError(f"{self.name}: case must be 1 or 2, got {case!r}")
+        if solver not in ("lstsq", "dls"):
+            raise ControllerError(f"{self.name}: solver must be 'lstsq' or 'dls', got {solver!r}")
+        if vibration not in ("paper", "damping"):
+            raise ControllerError(
+                f"{self.name}: vibration must be 'paper' or 'damping', got {vibration!r}"
+            )
+        _check_nonneg(
+            self.name,
+            dls_damping=dls_damping,
+            self_motion_damping=self_motion_damping,
+            posture_stiffness=posture_stiffness,
+        )
+        self.split = make_split(robot, split)
+        m, n_t = robot.n_r - robot.n_t, robot.n_t
+        if m < 1:
+            raise ControllerError(
+                f"{self.name}: the robot has no redundancy (n_r = {robot.n_r}, n_t = {n_t}, "
+                f"m = n_r - n_t = {m}); this law needs m >= 1"
+            )
+        if case == 2 and m - n_t < 1:
+            raise ControllerError(
+                f"{self.name}: case 2 needs a self-motion torque space, m - n_t >= 1; this robot "
+                f"has m = {m}, n_t = {n_t} (m - n_t = {m - n_t})"
+            )
+        if case == 2 and robot.n_f == 0:
+            raise ControllerError(f"{self.name}: case 2 needs flexible links (n_f = 0)")
+        if secondary is not None and case != 2:
+            raise ControllerError(
+                f"{self.name}: a secondary task goes through tau_eps0 of "
+                "eq. (26), which only case 2 has"
+            )
+        if secondary_space not in ("paper", "task-null"):
+            raise ControllerError(
+                f"{self.name}: secondary_space must be 'paper' or 'task-null', "
+                f"got {secondary_space!r}"
+            )
+        self.secondary, self.secondary_space = secondary, secondary_space
+        self.terms = TermEvaluator(robot, model, coordinates)
+        self.vib = VibrationSettings(robot.n_f, xi_d, control_dt, 0.8, predict, self.name)
+        self.case, self.solver, self.vibration = case, solver, vibration
+        self.dls_ratio = dls_damping
+        self.k_N, self.k_P = self_motion_damping, posture_stiffness
+        self._q_ref0 = None if q_ref is None else vector(q_ref, robot.n_r, "q_ref")
+        self.q_ref = self._q_ref0
+        self._lambda: float | None = None
+        self._sel: Array | None = None
+
+    def reset(self) -> None:
+        """Clear logs, the DLS scale, the posture and the automatic split's memory."""
+        super().reset()
+        self._lambda = None
+        self.q_ref = self._q_ref0
+        self.terms.reset()
+        if isinstance(self.split, AutoSplit):
+            self.split.reset()
+
+    def compute(self, t: float, q: Array, v: Array) -> tuple[Array, Diagnostics]:
+        """See :class:`~controllers.base.Controller`."""
+        T = self.terms(q, v)
+        theta, chi, G_phi, a_phi = T.torque_maps()
+        sp = self.split.choose(theta)
+        ti, tr = list(sp.task), list(sp.redundant)
+        th_i, th_r = theta[:, ti], theta[:, tr]
+        s = np.linalg.svd(th_i, compute_uv=False)
+        cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+        if cond > _COND_FAIL and not self.log:
+            raise ControllerError(
+                f"{self.name}: the task block theta_tau_i (joints "
+                f"{[self.robot.joint_names[j] for j in ti]}) is singular at the start "
+                f"(condition number {cond:.3g}); choose another split or start configuration"
+            )
+        try:  # eq. (14) with the minimum-norm right inverse (th_r of full row rank)
+            if len(tr) < len(ti):
+                raise np.linalg.LinAlgError("m < n_t")
+            th_r_pinv = spd_solve(th_r @ th_r.T, th_r).T
+            tau_r = -th_r_pinv @ chi
+            N_r = np.eye(len(tr)) - th_r_pinv @ th_r
+        except np.linalg.LinAlgError:  # chi cancelled in the available directions only
+            tau_r = -lstsq_rank(th_r, chi)[0]
+            N_r = np.eye(len(tr)) - np.linalg.pinv(th_r, rcond=1e-8) @ th_r
+        rhs = self.x_cmd(t, T.x, T.xd) - chi - th_r @ tau_r  # = x_cmd when (13) holds
+        if cond > _COND_WARN:
+            self.warn_once(
+                "cond",
+                f"theta_tau_i near singular (condition number {cond:.3g} at "
+                f"t = {t:.4g} s); the task torques are damped",
+            )
+            tau_i = damped_lstsq(th_i, rhs, 1e-3 * s[0])
+        else:
+            tau_i = solve(th_i, rhs)
+        tau = np.empty(self.robot.n_r)
+        tau[ti] = tau_i
+        tau[tr] = tau_r
+        if self.k_N > 0.0 or self.k_P > 0.0:
+            if self.q_ref is None:
+                self.q_ref = T.q_r.copy()
+            tau += self._null_torque(T, theta)
+        eps, residual, rank = np.zeros(0), float("nan"), -1
+        extra: dict[str, float] = {}
+        if self.case == 2:
+            eps, residual, rank, A = self._tau_eps(T, tau, tr, N_r, G_phi, a_phi)
+            tau[tr] += N_r @ eps
+            if self.secondary is not None:
+                tau_2, dim = self._secondary_torque(T, theta, G_phi, tr, N_r, A)
+                tau += tau_2
+                extra = {
+                    "secondary_dim": float(dim),
+                    "secondary_torque": float(np.linalg.norm(tau_2)),
+                }
+        J = T.J
+        v_null = T.v_r - J.T @ spd_solve(J @ J.T, J @ T.v_r)
+        return tau, Diagnostics(eps, residual, rank, cond, float(np.linalg.norm(v_null)), extra)
+
+    def _secondary_torque(
+        self, T: Terms, theta: Array, G_phi: Array, tr: list[int], N_r: Array, A: Array
+    ) -> tuple[Array, int]:
+        # Z tau_eps0 with Z = E_r N_r (I - A^+ A), or Z_0 (I - A_0^+ A_0) on null(theta)
+        n_r = self.robot.n_r
+        if self.secondary_space == "paper":
+            Z = np.zeros((n_r, len(tr)))
+            B = null_basis(A)
+            Z[tr] = N_r @ (B @ B.T) if A.size else N_r
+        else:
+            Z0 = null_basis(theta)
+            sel = self.terms.basis.omega < self.vib.omega_max
+            A0 = G_phi[sel] @ Z0
+            Z = Z0 @ null_basis(A0) if A0.size else Z0
+        U, s, _ = np.linalg.svd(Z, full_matrices=False)
+        r = int(np.count_nonzero(s > RANK_RTOL))  # Z is made of projectors: its scale is 1
+        U = U[:, :r]
+        assert self.secondary is not None
+        return U @ (U.T @ (T.M_eff @ self.secondary(T))), r
+
+    def _null_torque(self, T: Terms, theta: Array) -> Array:
+        # N = I - Jbar J with Jbar = M^-1 J^T (J M^-1 J^T)^-1, and M^-1 J^T = theta^T
+        J = T.J
+        N = np.eye(J.shape[1]) - theta.T @ spd_solve(J @ theta.T, J)
+        assert self.q_ref is not None
+        qdd_s = -self.k_N * T.v_r - self.k_P * (T.q_r - self.q_ref)
+        return N.T @ (T.M_eff @ (N @ qdd_s))
+
+    def _tau_eps(
+        self, T: Terms, tau: Array, tr: list[int], N_r: Array, G_phi: Array, a_phi: Array
+    ) -> tuple[Array, float, int, Array]:
+        b = self.terms.basis
+        D_d = 2.0 * self.vib.xi_d * b.omega
+        phi, phid = self.vib.state(T, b)
+        if self.vibration == "paper":  # eq. (21)-(22): phi'' + D^d phi' + K phi = 0
+            B = (-D_d * phid - b.K_phi * phi) - a_phi - G_phi @ tau
+        else:
+            B = (b.D_phi - D_d) * phid
+        A = G_phi[:, tr] @ N_r  # eq. (24)
+        sel = b.omega < self.vib.omega_max
+        A, B = A[sel], B[sel]
+        if self.solver == "lstsq":
+            eps, rank = lstsq_rank(A, B)
+        else:
+            if self._lambda is None:
+                self._lambda = self.dls_ratio * float(np.linalg.norm(A, 2))
+            eps = damped_lstsq(A, B, self._lambda)
+            rank = int(
+                np.linalg.matrix_rank(A, tol=1e-8 * max(float(np.linalg.norm(A, 2)), 1e-300))
+            )
+        return eps, float(np.linalg.norm(A @ eps - B)), rank, A

@@ -1,0 +1,243 @@
+r"""Task-space reference trajectories: eq. (27)'s bang-bang profile, a quintic, input shaping.
+
+A trajectory gives :math:`(x_d, \dot x_d, \ddot x_d)` at time ``t`` in the task axes of
+the robot (``n_t`` values each). :class:`PiecewiseAcceleration` integrates piecewise
+constant accelerations exactly (eq. 27 is one); :func:`shaped` convolves a trajectory
+with a ZV or ZVD impulse sequence (input shaping at a given mode); :class:`Quintic`
+is the smooth rest-to-rest alternative over the same path and duration.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexpin._validate import positive, vector
+from flexpin.exceptions import ControllerError
+
+__all__ = [
+    "PAPER_ACCELERATION",
+    "PiecewiseAcceleration",
+    "Quintic",
+    "ShapedTrajectory",
+    "TaskTrajectory",
+    "paper_bang_bang",
+    "shaper_impulses",
+]
+
+Array = NDArray[np.float64]
+
+#: Eq. (27): the end-effector acceleration of the first phase [m/s^2].
+PAPER_ACCELERATION = (0.1, 0.45)
+
+
+class TaskTrajectory(ABC):
+    """A desired task-space motion ``x_d(t)`` with its first two derivatives."""
+
+    n_t: int
+    t_end: float  # time after which the reference is at rest [s]
+
+    @abstractmethod
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        """``(x_d, xd_d, xdd_d)`` at ``t`` [s]: ``(n_t,)`` each [m, m/s, m/s^2]."""
+
+    def sample(self, t: ArrayLike) -> tuple[Array, Array, Array]:
+        """Vectorised :meth:`__call__`: ``(T, n_t)`` arrays for times ``t`` ``(T,)``."""
+        rows = [self(float(ti)) for ti in np.atleast_1d(t)]
+        return tuple(np.array([r[k] for r in rows]) for k in range(3))  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class PiecewiseAcceleration(TaskTrajectory):
+    """Piecewise-constant acceleration, integrated exactly from rest at ``x0``.
+
+    Attributes:
+        x0: ``(n_t,)`` start position [m].
+        breaks: ``(k + 1,)`` increasing times; acceleration ``accels[j]`` holds on
+            ``(breaks[j], breaks[j + 1]]`` [s]; zero outside.
+        accels: ``(k, n_t)`` accelerations [m/s^2].
+    """
+
+    x0: Array
+    breaks: Array
+    accels: Array
+
+    def __post_init__(self) -> None:
+        x0 = vector(self.x0, None, "x0")
+        b = vector(self.breaks, None, "breaks")
+        a = np.atleast_2d(np.asarray(self.accels, dtype=float))
+        if a.shape != (b.size - 1, x0.size) or np.any(np.diff(b) <= 0):
+            raise ControllerError(
+                f"piecewise acceleration: need increasing breaks (k+1,) and accels (k, n_t); got "
+                f"breaks {b.shape}, accels {a.shape}, n_t = {x0.size}"
+            )
+        object.__setattr__(self, "x0", x0)
+        object.__setattr__(self, "breaks", b)
+        object.__setattr__(self, "accels", a)
+        v = np.zeros_like(x0)
+        x = x0.copy()
+        vs, xs = [v.copy()], [x.copy()]
+        for j in range(a.shape[0]):
+            d = b[j + 1] - b[j]
+            x = x + v * d + 0.5 * a[j] * d * d
+            v = v + a[j] * d
+            vs.append(v.copy())
+            xs.append(x.copy())
+        object.__setattr__(self, "_v", np.array(vs))
+        object.__setattr__(self, "_blist", [float(x) for x in b])
+        object.__setattr__(self, "_x", np.array(xs))
+
+    @property
+    def n_t(self) -> int:  # type: ignore[override]
+        """Task dimension."""
+        return int(self.x0.size)
+
+    @property
+    def t_end(self) -> float:  # type: ignore[override]
+        """Last break [s]."""
+        return float(self.breaks[-1])
+
+    @property
+    def x_final(self) -> Array:
+        """Position at the end [m]."""
+        return self._x[-1].copy()  # type: ignore[attr-defined, no-any-return]
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        """See :meth:`TaskTrajectory.__call__`; a jump belongs to the earlier phase."""
+        b = self._blist  # type: ignore[attr-defined]
+        if t <= b[0]:
+            return self.x0.copy(), np.zeros(self.n_t), np.zeros(self.n_t)
+        j = bisect.bisect_left(b, t) - 1  # t in (b[j], b[j+1]]
+        X, V = self._x, self._v  # type: ignore[attr-defined]
+        if j >= len(b) - 1:
+            return X[-1].copy(), V[-1].copy(), np.zeros(self.n_t)
+        d = t - b[j]
+        a = self.accels[j]
+        return X[j] + (V[j] + (0.5 * d) * a) * d, V[j] + a * d, a.copy()
+
+
+def paper_bang_bang(
+    x0: ArrayLike, acceleration: Sequence[float] = PAPER_ACCELERATION, phase: float = 1.5
+) -> PiecewiseAcceleration:
+    """Eq. (27): ``+a`` for ``phase`` s, coast ``phase`` s, ``-a`` for ``phase`` s, then rest.
+
+    Args:
+        x0: ``(n_t,)`` start position of the end-effector [m].
+        acceleration: ``(n_t,)`` first-phase acceleration [m/s^2] (paper: 0.1, 0.45).
+        phase: Duration of each phase [s] (paper: 1.5).
+    """
+    a = np.asarray(acceleration, dtype=float)
+    phase = positive(phase, "phase", "bang-bang trajectory")
+    return PiecewiseAcceleration(
+        np.asarray(x0, dtype=float),
+        np.array([0.0, phase, 2 * phase, 3 * phase]),
+        np.array([a, np.zeros_like(a), -a]),
+    )
+
+
+@dataclass(frozen=True)
+class Quintic(TaskTrajectory):
+    r"""Rest-to-rest quintic :math:`x_0 + \Delta\,(10s^3 - 15s^4 + 6s^5)`, :math:`s = t/T`.
+
+    Attributes:
+        x0: ``(n_t,)`` start [m].
+        x1: ``(n_t,)`` end [m].
+        duration: ``T`` [s].
+    """
+
+    x0: Array
+    x1: Array
+    duration: float
+
+    @property
+    def n_t(self) -> int:  # type: ignore[override]
+        """Task dimension."""
+        return int(np.asarray(self.x0).size)
+
+    @property
+    def t_end(self) -> float:  # type: ignore[override]
+        """End of the motion [s]."""
+        return float(self.duration)
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        """See :meth:`TaskTrajectory.__call__`."""
+        T = self.duration
+        d = np.asarray(self.x1, dtype=float) - np.asarray(self.x0, dtype=float)
+        s = min(max(t / T, 0.0), 1.0)
+        p = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T if 0.0 < t < T else 0.0
+        ddp = (60 * s - 180 * s**2 + 120 * s**3) / T**2 if 0.0 < t < T else 0.0
+        return np.asarray(self.x0, dtype=float) + d * p, d * dp, d * ddp
+
+
+def shaper_impulses(kind: str, omega: float, zeta: float = 0.0) -> tuple[Array, Array]:
+    r"""ZV or ZVD input-shaper impulses for a mode ``omega`` [rad/s], damping ``zeta``.
+
+    With :math:`K = e^{-\zeta\pi/\sqrt{1-\zeta^2}}` and the damped half period
+    :math:`T_h = \pi / (\omega\sqrt{1-\zeta^2})`: ZV is :math:`[1, K]/(1+K)` at
+    :math:`[0, T_h]`; ZVD is :math:`[1, 2K, K^2]/(1+K)^2` at :math:`[0, T_h, 2T_h]`.
+
+    Returns:
+        ``(times [s], amplitudes)``; amplitudes sum to 1.
+    """
+    omega = positive(omega, "omega", "input shaper")
+    if not 0.0 <= zeta < 1.0:
+        raise ControllerError(f"input shaper: zeta must be in [0, 1), got {zeta!r}")
+    K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta * zeta))
+    Th = math.pi / (omega * math.sqrt(1 - zeta * zeta))
+    if kind == "ZV":
+        return np.array([0.0, Th]), np.array([1.0, K]) / (1 + K)
+    if kind == "ZVD":
+        return np.array([0.0, Th, 2 * Th]), np.array([1.0, 2 * K, K * K]) / (1 + K) ** 2
+    raise ControllerError(f"input shaper: kind must be 'ZV' or 'ZVD', got {kind!r}")
+
+
+@dataclass(frozen=True)
+class ShapedTrajectory(TaskTrajectory):
+    """``base`` convolved with an impulse sequence (input shaping).
+
+    Attributes:
+        base: The unshaped reference (at rest before 0 and after ``base.t_end``).
+        times: Impulse times [s].
+        amplitudes: Impulse amplitudes (sum 1).
+        label: e.g. ``"ZV"``.
+    """
+
+    base: TaskTrajectory
+    times: Array
+    amplitudes: Array
+    label: str = "shaped"
+
+    @property
+    def n_t(self) -> int:  # type: ignore[override]
+        """Task dimension."""
+        return self.base.n_t
+
+    @property
+    def t_end(self) -> float:  # type: ignore[override]
+        """End of the shaped motion [s]."""
+        return float(self.base.t_end + self.times[-1])
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        """See :meth:`TaskTrajectory.__call__`."""
+        x = np.zeros(self.n_t)
+        xd = np.zeros(self.n_t)
+        xdd = np.zeros(self.n_t)
+        for ti, ai in zip(self.times, self.amplitudes, strict=True):
+            p, v, a = self.base(t - ti)
+            x += ai * p
+            xd += ai * v
+            xdd += ai * a
+        return x, xd, xdd
+
+
+def shaped(base: TaskTrajectory, kind: str, omega: float, zeta: float = 0.0) -> ShapedTrajectory:
+    """Input-shape ``base`` with a ZV/ZVD shaper tuned to ``omega`` [rad/s]."""
+    times, amps = shaper_impulses(kind, omega, zeta)
+    return ShapedTrajectory(base, times, amps, kind)

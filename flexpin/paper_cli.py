@@ -1,0 +1,99 @@
+"""``flexpin paper``: the paper reproduction (registered by :mod:`flexpin.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from flexpin.exceptions import FlexpinError
+from flexpin.paths import repository_root
+
+__all__ = ["add_parser", "run"]
+
+#: Torque figures (Fig. 4, 5) and the stroboscopic figure (Fig. 6) use these rows.
+RECOMMENDED = "planned orientation + modal damping"
+TORQUE_CASES = ("paper case 1, equivalent-rigid", RECOMMENDED)
+CONFIGURATION_CASES = ("paper case 1, equivalent-rigid", RECOMMENDED)
+#: The animation compares these two (no vibration control, vibration control).
+ANIMATION_CASES = ("computed torque, equivalent-rigid", RECOMMENDED)
+
+
+def add_parser(sub: Any) -> None:
+    """Register the ``paper`` sub-command."""
+    p = sub.add_parser(
+        "paper",
+        help="reproduce the paper's eq. (27) manoeuvre with every controller",
+        description="Run the eq. (27) bang-bang manoeuvre and a quintic one on the paper arm with "
+        "every controller; write table.md/table.json, figures and an animation.",
+    )
+    p.add_argument("--robot", default=None, help="robot file (default: urdf/planar_5r.toml)")
+    p.add_argument("--out", default="results/paper", help="output folder (default results/paper)")
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="TEXT",
+        help="run only controllers whose name contains one of these texts",
+    )
+    p.add_argument("--t-final", type=float, default=6.0, help="duration [s] (default 6)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="parallel runs (default 1; more makes the us/step column noisier)")
+    p.add_argument("--paper-only", action="store_true",
+                   help="skip the rows beyond the paper (torque limits, estimation, ...)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-animation", action="store_true", help="skip results/paper/animation.html")
+    p.add_argument("--json", action="store_true", help="print the table as a JSON list")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=run)
+
+
+def run(a: argparse.Namespace) -> int:
+    """Handler of ``flexpin paper``."""
+    from controllers.reproduction import all_cases, default_cases, reproduce, write_table
+    from flexpin.spec import load_robot
+
+    robot_file = Path(a.robot) if a.robot else repository_root() / "urdf" / "planar_5r.toml"
+    robot = load_robot(robot_file)
+    cases = default_cases()
+    if a.only:
+        cases = [c for c in cases if any(s.lower() in c.name.lower() for s in a.only)]
+        if not cases:
+            raise FlexpinError(
+                f"--only {a.only}: no controller matches; controllers are: "
+                + "; ".join(c.name for c in default_cases())
+            )
+    say = None if a.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
+    rows, results = reproduce(robot, cases=cases, t_final=a.t_final, jobs=a.jobs, progress=say)
+    out = Path(a.out)
+    write_table(rows, out, cases)
+    for (name, man), res in results.items():
+        if man == "bang-bang" and name in ANIMATION_CASES + TORQUE_CASES:
+            res.replace_meta(robot_file=str(robot_file)).save(out / f"{_slug(name)}.npz")
+    if not a.no_figures:
+        from controllers.figures import write_figures
+
+        write_figures(robot, rows, results, out, TORQUE_CASES, CONFIGURATION_CASES)
+    if not a.no_animation:
+        runs = [
+            (n, results[(n, "bang-bang")]) for n in ANIMATION_CASES if (n, "bang-bang") in results
+        ]
+        if len(runs) == 2 and all(r.meta.get("diverged") is not True for _, r in runs):
+            from flexpin.viz import write_html_animation
+
+            write_html_animation(
+                robot,
+                [("no vibration control", runs[0][1]), ("vibration control", runs[1][1])],
+                out / "animation.html",
+                speed=0.25,
+            )
+    if a.json:
+        print(json.dumps([r.as_dict() for r in rows], indent=1))
+    else:
+        print((out / "table.md").read_text())
+    return 0
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()
