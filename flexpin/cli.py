@@ -193,6 +193,14 @@ def _shifted(motion: Any) -> Any:
     return motion if t0 == 0.0 else (lambda t: motion(t + t0))
 
 
+def _cmd_links(a: argparse.Namespace) -> int:
+    from flexpin.inspect import as_json, describe_links, format_links
+
+    links = describe_links(a.urdf)
+    _print(as_json(links), a.json, lambda: format_links(links))
+    return 0
+
+
 def _cmd_bench(a: argparse.Namespace) -> int:
     from flexpin.bench import format_table, run_benchmarks
 
@@ -256,6 +264,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress bar on stderr for runs over 1 s (default: when stderr is a terminal)",
     )
     s.set_defaults(func=_cmd_simulate)
+
+    lk = sub.add_parser(
+        "links",
+        help="list a URDF's links and what a beam tag on each would infer",
+        description="Links of a URDF with their mass, moving joint, and the beam length and axis "
+        "flexpin would infer for a tag (parsed with yourdfpy after the DTD/entity check).",
+    )
+    lk.add_argument("urdf", help="URDF file")
+    lk.add_argument("--json", action="store_true", help="machine-readable output")
+    lk.set_defaults(func=_cmd_links)
 
     b = sub.add_parser(
         "bench",
