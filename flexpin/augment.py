@@ -95,6 +95,9 @@ def _copy_joint(model: pin.Model, j: int) -> pin.JointModel:
     return jm
 
 
+Array = NDArray[np.float64]
+
+
 def build_augmented(
     model: pin.Model, beams: tuple[BeamGeometry, ...], frozen: bool = False
 ) -> Augmented:
@@ -104,190 +107,189 @@ def build_augmented(
         model: Rigid Pinocchio model; every joint must be 1-dof.
         beams: Resolved beam tags, at most one per link.
         frozen: Build the *rigid-equivalent* model instead: the same bodies with every
-            beam undeformed (point masses fixed on the link, children at the
-            undeformed tip); ``S`` is then the selection of ``q_r``.
+            beam undeformed (point masses fixed on the link, children at the undeformed
+            tip); its coordinates are ``q_r`` alone.
 
     Returns:
         The :class:`Augmented` tree and the coordinate map ``S``.
     """
-    n_r = model.nv
-    n = n_r + sum(g.beam.n_f for g in beams)
-    aug = pin.Model()
-    aug.name = model.name
-    aug.gravity = model.gravity
-    flex = {g.joint_id: b for b, g in enumerate(beams)}
-    offsets = np.cumsum([0] + [g.beam.n_f for g in beams])
-    jmap: dict[int, int] = {0: 0}
-    # where the children of an original joint go: (aug joint, placement correction)
-    att_of: dict[tuple[int, float], tuple[int, pin.SE3]] = {}
-    rows: list[tuple[int, NDArray[np.float64]]] = []  # (aug v-index, row of S)
+    return _Builder(model, beams, frozen).build()
 
-    def add(parent: int, jm: pin.JointModel, placement: pin.SE3, name: str) -> int:
-        return aug.addJoint(parent, jm, placement, name)
 
-    def row(cols: slice | int, values: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        r = np.zeros(n)
+class _Builder:
+    """Adds the rigid joints in model order, each beam's bodies right after its joint."""
+
+    def __init__(self, model: pin.Model, beams: tuple[BeamGeometry, ...], frozen: bool) -> None:
+        self.model, self.beams, self.frozen = model, beams, frozen
+        self.n_r = model.nv
+        self.n = self.n_r + sum(g.beam.n_f for g in beams)
+        self.aug = pin.Model()
+        self.aug.name = model.name
+        self.aug.gravity = model.gravity
+        self.flex = {g.joint_id: b for b, g in enumerate(beams)}
+        self.offsets = np.cumsum([0] + [g.beam.n_f for g in beams])
+        self.jmap: dict[int, int] = {0: 0}  # rigid-model joint id -> augmented joint id
+        # (flexible joint, arc length) -> (last joint of the attachment chain, P_att^-1)
+        self.att_of: dict[tuple[int, float], tuple[int, pin.SE3]] = {}
+        self.rows: list[tuple[int, Array]] = []  # (augmented v-index, row of S)
+
+    def _row(self, cols: slice | int, values: Array | float) -> Array:
+        r = np.zeros(self.n)
         r[cols] = values
         return r
 
-    for j in range(1, model.njoints):
-        parent = model.parents[j]
-        key = (
-            (
-                parent,
-                round(model.jointPlacements[j].translation @ beams[flex[parent]].R_LB[:, 0], 9),
+    def _planes(self, b: int) -> tuple[slice, slice]:
+        """Columns of ``theta`` of beam ``b``'s plane-1 and plane-2 modal coordinates."""
+        n = self.beams[b].beam.n_modes
+        o = self.n_r + int(self.offsets[b])
+        return slice(o, o + n), slice(o + n, o + 2 * n)
+
+    def build(self) -> Augmented:
+        m, aug = self.model, self.aug
+        for j in range(1, m.njoints):
+            parent = m.parents[j]
+            aug_parent, correction = self.jmap[parent], pin.SE3.Identity()
+            if parent in self.flex:  # a child of a flexible link rides on its attachment chain
+                g = self.beams[self.flex[parent]]
+                key = (parent, round(float(m.jointPlacements[j].translation @ g.R_LB[:, 0]), 9))
+                aug_parent, correction = self.att_of.get(key, (aug_parent, correction))
+            iq, iv = m.idx_qs[j], m.idx_vs[j]
+            one = m.nqs[j] == 1
+            jid = aug.addJoint(
+                aug_parent,
+                _copy_joint(m, j),
+                correction * m.jointPlacements[j],
+                m.names[j],
+                m.effortLimit[iv : iv + 1],
+                m.velocityLimit[iv : iv + 1],
+                m.lowerPositionLimit[iq : iq + 1] if one else np.array([-1e10]),
+                m.upperPositionLimit[iq : iq + 1] if one else np.array([1e10]),
             )
-            if parent in flex
-            else None
+            self.jmap[j] = jid
+            self.rows.append((aug.idx_vs[jid], self._row(iv, 1.0)))
+            if j not in self.flex:
+                aug.appendBodyToJoint(jid, m.inertias[j], pin.SE3.Identity())
+                continue
+            b = self.flex[j]
+            self._add_beam_bodies(jid, b)
+            if not self.frozen:
+                for att in self.beams[b].attachments:
+                    self.att_of[(j, round(att.s, 9))] = self._add_attachment(jid, b, att.s)
+        S = np.zeros((aug.nv, self.n))
+        for iv, r in self.rows:
+            S[iv] = r
+        beam_frames = self._add_frames()
+        square = aug.nv == self.n
+        if square and abs(np.linalg.det(S)) < 1e-12:  # a construction bug, never bad input
+            raise RuntimeError("flexpin internal error: the augmented map S is singular")
+        link_joints = tuple(self.jmap[g.joint_id] for g in self.beams)
+        return Augmented(aug, S, square, link_joints, beam_frames)
+
+    def _add_beam_bodies(self, jid: int, b: int) -> None:
+        """Residual rod (+ rotary inertia + kept URDF inertial) and the point masses."""
+        aug, g = self.aug, self.beams[b]
+        beam, bodies, R = g.beam, g.bodies, g.R_LB
+        rot = beam.rho * g.length if beam.rotary_inertia else 0.0
+        sec = beam.section
+        I_B = np.diag(
+            [
+                rot * (sec.I_y + sec.I_z),
+                bodies.residual_inertia + rot * sec.I_y,
+                bodies.residual_inertia + rot * sec.I_z,
+            ]
         )
-        if key is not None and key in att_of:
-            aug_parent, correction = att_of[key]
-        else:
-            aug_parent, correction = jmap[parent], pin.SE3.Identity()
-        jm = _copy_joint(model, j)
-        iq, iv = model.idx_qs[j], model.idx_vs[j]
-        jid = aug.addJoint(
-            aug_parent,
-            jm,
-            correction * model.jointPlacements[j],
-            model.names[j],
-            model.effortLimit[iv : iv + 1],
-            model.velocityLimit[iv : iv + 1],
-            model.lowerPositionLimit[iq : iq + 1] if model.nqs[j] == 1 else np.array([-1e10]),
-            model.upperPositionLimit[iq : iq + 1] if model.nqs[j] == 1 else np.array([1e10]),
-        )
-        jmap[j] = jid
-        rows.append((aug.idx_vs[jid], row(iv, 1.0)))
-        if j not in flex:
-            aug.appendBodyToJoint(jid, model.inertias[j], pin.SE3.Identity())
-            continue
-        b = flex[j]
-        g = beams[b]
-        _add_beam_bodies(aug, jid, g, int(offsets[b]), n_r, rows, row, frozen)
-        if frozen:
-            continue
-        for att in g.attachments:
-            att_of[(j, round(att.s, 9))] = _add_attachment(
-                aug, jid, g, att.s, int(offsets[b]), n_r, rows, row
+        residual = pin.Inertia(bodies.residual_mass, R[:, 0] * bodies.residual_com, R @ I_B @ R.T)
+        params = residual.toDynamicParameters()
+        if beam.urdf_inertial == "keep":
+            params = params + g.own_inertia.toDynamicParameters()
+        elif beam.urdf_inertial == "subtract":
+            params = (
+                params + g.own_inertia.toDynamicParameters() - g.rigid_inertia.toDynamicParameters()
             )
-
-    S = np.zeros((aug.nv, n))
-    for iv, r in rows:
-        S[iv] = r
-    beam_frames = _add_frames(model, aug, jmap, flex, beams, att_of)
-    link_joints = tuple(jmap[g.joint_id] for g in beams)
-    square = aug.nv == n
-    if square and abs(np.linalg.det(S)) < 1e-12:
-        raise AssertionError("augmented map S is singular")  # construction bug, not input
-    return Augmented(aug, S, square, link_joints, beam_frames)
-
-
-def _add_beam_bodies(aug, jid, g: BeamGeometry, off, n_r, rows, row, frozen=False) -> None:  # type: ignore[no-untyped-def]
-    beam, bodies, R = g.beam, g.bodies, g.R_LB
-    rot = beam.rho * g.length if beam.rotary_inertia else 0.0
-    sec = beam.section
-    I_B = np.diag(
-        [
-            rot * (sec.I_y + sec.I_z),
-            bodies.residual_inertia + rot * sec.I_y,
-            bodies.residual_inertia + rot * sec.I_z,
-        ]
-    )
-    residual = pin.Inertia(bodies.residual_mass, R[:, 0] * bodies.residual_com, R @ I_B @ R.T)
-    params = residual.toDynamicParameters()
-    if beam.urdf_inertial == "keep":
-        params = params + g.own_inertia.toDynamicParameters()
-    elif beam.urdf_inertial == "subtract":
-        params = (
-            params + g.own_inertia.toDynamicParameters() - g.rigid_inertia.toDynamicParameters()
-        )
-    aug.appendBodyToJoint(jid, inertia_from_parameters(params), pin.SE3.Identity())
-    n = beam.n_modes
-    point = lambda m: pin.Inertia(float(m), np.zeros(3), np.zeros((3, 3)))  # noqa: E731
-    for k in range(n):
-        place = pin.SE3(R, R[:, 0] * bodies.positions[k])
-        if frozen:
-            aug.appendBodyToJoint(jid, point(bodies.masses[k]), place)
-            continue
-        ky = aug.addJoint(jid, pin.JointModelPY(), place, f"{beam.link}.body{k + 1}.y")
-        rows.append((aug.idx_vs[ky], row(slice(n_r + off, n_r + off + n), bodies.T_inv[k])))
-        last = ky
-        if beam.planes == 2:
-            kz = aug.addJoint(
-                ky, pin.JointModelPZ(), pin.SE3.Identity(), f"{beam.link}.body{k + 1}.z"
-            )
-            rows.append(
-                (aug.idx_vs[kz], row(slice(n_r + off + n, n_r + off + 2 * n), bodies.T_inv[k]))
-            )
-            aug.appendBodyToJoint(ky, pin.Inertia.Zero(), pin.SE3.Identity())
-            last = kz
-        aug.appendBodyToJoint(last, point(bodies.masses[k]), pin.SE3.Identity())
-
-
-def _add_attachment(aug, jid, g: BeamGeometry, s, off, n_r, rows, row):  # type: ignore[no-untyped-def]
-    beam, R, n = g.beam, g.R_LB, g.beam.n_modes
-    phi = g.modes.phi(s)[:, 0]
-    dphi = g.modes.dphi(s)[:, 0]
-    p1 = slice(n_r + off, n_r + off + n)
-    p2 = slice(n_r + off + n, n_r + off + 2 * n)
-    chain = [(pin.JointModelPY(), "py", p1, phi)]
-    if beam.planes == 2:
-        chain.append((pin.JointModelPZ(), "pz", p2, phi))
-    chain.append((pin.JointModelRZ(), "rz", p1, dphi))
-    if beam.planes == 2:
-        chain.append((pin.JointModelRY(), "ry", p2, -dphi))
-    place = pin.SE3(R, R[:, 0] * s)
-    parent = jid
-    for k, (jm, tag, cols, vals) in enumerate(chain):
-        parent = aug.addJoint(
-            parent, jm, place if k == 0 else pin.SE3.Identity(), f"{beam.link}.at{s:.6g}.{tag}"
-        )
-        aug.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
-        rows.append((aug.idx_vs[parent], row(cols, vals)))
-    return parent, place.inverse()
-
-
-def _add_frames(model, aug, jmap, flex, beams, att_of) -> dict[str, BeamFrame]:  # type: ignore[no-untyped-def]
-    fmap = {0: 0}
-    beam_frames: dict[str, BeamFrame] = {}
-    for i in range(1, len(model.frames)):
-        f = model.frames[i]
-        j = f.parentJoint
-        parent, placement, append = jmap[j], f.placement, False
-        if j in flex:
-            g = beams[flex[j]]
-            axis = g.R_LB[:, 0]
-            p = f.placement.translation
-            s = float(axis @ p)
-            key = (j, round(min(max(s, 0.0), g.length), 9))
-            massive = f.inertia.mass > 0.0
-            on_axis = np.linalg.norm(p - s * axis) <= _ON_AXIS_TOL
-            if key in att_of and on_axis:
-                parent, corr = att_of[key]
-                placement, append = corr * f.placement, massive
-            elif s <= _ON_AXIS_TOL and on_axis:
-                append = massive  # at the clamped root: rigid
-            elif on_axis and s <= g.length + _ON_AXIS_TOL:
-                append = massive  # (frozen model only) else: flexpin adds the deflection
-            else:
-                warnings.warn(
-                    f"frame '{f.name}' on flexible link '{g.link}' is "
-                    f"{np.linalg.norm(p - s * axis):.3g} m off the beam axis; it is kept "
-                    f"rigidly attached to the beam root (it does not follow the bending)",
-                    FlexpinWarning,
-                    stacklevel=5,
+        aug.appendBodyToJoint(jid, inertia_from_parameters(params), pin.SE3.Identity())
+        p1, p2 = self._planes(b)
+        for k in range(beam.n_modes):
+            place = pin.SE3(R, R[:, 0] * bodies.positions[k])
+            point = pin.Inertia(float(bodies.masses[k]), np.zeros(3), np.zeros((3, 3)))
+            if self.frozen:
+                aug.appendBodyToJoint(jid, point, place)
+                continue
+            last = aug.addJoint(jid, pin.JointModelPY(), place, f"{beam.link}.body{k + 1}.y")
+            self.rows.append((aug.idx_vs[last], self._row(p1, bodies.T_inv[k])))
+            if beam.planes == 2:
+                aug.appendBodyToJoint(last, pin.Inertia.Zero(), pin.SE3.Identity())
+                last = aug.addJoint(
+                    last, pin.JointModelPZ(), pin.SE3.Identity(), f"{beam.link}.body{k + 1}.z"
                 )
-                append = massive
-        # buildReducedModel can leave a frame as its own parent: fall back to the universe
-        prev = fmap.get(f.parentFrame, 0) if f.parentFrame < i else 0
-        new = pin.Frame(f.name, parent, prev, placement, f.type, f.inertia)
-        fmap[i] = aug.addFrame(new, append)
-        if j in flex and parent == jmap[j] and not append:
-            g = beams[flex[j]]
-            s = float(g.R_LB[:, 0] @ f.placement.translation)
-            if (
-                s > _ON_AXIS_TOL
-                and np.linalg.norm(f.placement.translation - s * g.R_LB[:, 0]) <= _ON_AXIS_TOL
-            ):
-                beam_frames[f.name] = BeamFrame(f.name, flex[j], min(s, g.length), fmap[i], jmap[j])
-    return beam_frames
+                self.rows.append((aug.idx_vs[last], self._row(p2, bodies.T_inv[k])))
+            aug.appendBodyToJoint(last, point, pin.SE3.Identity())
+
+    def _add_attachment(self, jid: int, b: int, s: float) -> tuple[int, pin.SE3]:
+        """Joints PY, [PZ], RZ, [RY] carrying the deflection and slope at arc length ``s``."""
+        g = self.beams[b]
+        phi, dphi = g.modes.phi(s)[:, 0], g.modes.dphi(s)[:, 0]
+        p1, p2 = self._planes(b)
+        chain: list[tuple[pin.JointModel, str, slice, Array]] = [
+            (pin.JointModelPY(), "py", p1, phi)
+        ]
+        if g.beam.planes == 2:
+            chain.append((pin.JointModelPZ(), "pz", p2, phi))
+        chain.append((pin.JointModelRZ(), "rz", p1, dphi))
+        if g.beam.planes == 2:
+            chain.append((pin.JointModelRY(), "ry", p2, -dphi))
+        place = pin.SE3(g.R_LB, g.R_LB[:, 0] * s)
+        parent = jid
+        for k, (jm, tag, cols, vals) in enumerate(chain):
+            parent = self.aug.addJoint(
+                parent, jm, place if k == 0 else pin.SE3.Identity(), f"{g.link}.at{s:.6g}.{tag}"
+            )
+            self.aug.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+            self.rows.append((self.aug.idx_vs[parent], self._row(cols, vals)))
+        return parent, place.inverse()
+
+    def _add_frames(self) -> dict[str, BeamFrame]:
+        """Copy every frame; frames on a flexible link go where the deformation takes them."""
+        m, aug, jmap = self.model, self.aug, self.jmap
+        fmap = {0: 0}
+        beam_frames: dict[str, BeamFrame] = {}
+        for i in range(1, len(m.frames)):
+            f = m.frames[i]
+            j = f.parentJoint
+            parent, placement, append = jmap[j], f.placement, False
+            beam_point: tuple[int, float] | None = None
+            if j in self.flex:
+                g = self.beams[self.flex[j]]
+                axis = g.R_LB[:, 0]
+                p = f.placement.translation
+                s = float(axis @ p)
+                massive = f.inertia.mass > 0.0
+                off = float(np.linalg.norm(p - s * axis))
+                key = (j, round(min(max(s, 0.0), g.length), 9))
+                if off <= _ON_AXIS_TOL and key in self.att_of:  # rides on an attachment chain
+                    parent, corr = self.att_of[key]
+                    placement, append = corr * f.placement, massive
+                elif off <= _ON_AXIS_TOL and s <= _ON_AXIS_TOL:  # at the clamped root: rigid
+                    append = massive
+                elif off <= _ON_AXIS_TOL and s <= g.length + _ON_AXIS_TOL:
+                    append = massive  # only in the frozen model (payloads have chains)
+                    if not massive:
+                        beam_point = (self.flex[j], min(s, g.length))  # flexpin adds w(s)
+                else:
+                    warnings.warn(
+                        f"frame '{f.name}' on flexible link '{g.link}' is {off:.3g} m off the "
+                        f"beam axis; it is kept rigidly attached to the beam root (it does not "
+                        f"follow the bending)",
+                        FlexpinWarning,
+                        stacklevel=6,
+                    )
+                    append = massive
+            # buildReducedModel can leave a frame as its own parent: fall back to the universe
+            prev = fmap.get(f.parentFrame, 0) if f.parentFrame < i else 0
+            fmap[i] = aug.addFrame(
+                pin.Frame(f.name, parent, prev, placement, f.type, f.inertia), append
+            )
+            if beam_point is not None and not self.frozen:
+                beam_frames[f.name] = BeamFrame(
+                    f.name, beam_point[0], beam_point[1], fmap[i], jmap[j]
+                )
+        return beam_frames
