@@ -334,7 +334,8 @@ def reproduce(robot: FlexibleRobot, q0_deg: Sequence[float] = PAPER_Q0_DEG, *,
 
     if jobs <= 1:
         for i, name in tasks:
-            done(i, name, *_work(i, name))
+            row, res, wall = _work(i, name)
+            done(i, name, row, res, wall)
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -342,7 +343,9 @@ def reproduce(robot: FlexibleRobot, q0_deg: Sequence[float] = PAPER_Q0_DEG, *,
         with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as ex:
             futs = {ex.submit(_work, i, name): (i, name) for i, name in tasks}
             for f in as_completed(futs):
-                done(*futs[f], *f.result())
+                i, name = futs[f]
+                row, res, wall = f.result()
+                done(i, name, row, res, wall)
     rows = [out[k][0] for k in tasks]
     results = {(cases[i].name, name): out[(i, name)][1] for i, name in tasks}
     return rows, results
