@@ -34,18 +34,37 @@ Robust variants, each a named option: ``self_motion_damping`` /
 
 Secondary task (case 2, ``secondary=``, e.g. :class:`PostureTask`): the arbitrary
 :math:`\tau_{\varepsilon,0}` of eq. (26), :math:`\tau_\varepsilon^* = A^+B + (I - A^+A)
-\tau_{\varepsilon,0}`, chosen so that the torque it adds, :math:`Z\tau_{\varepsilon,0}`,
-best realises a desired joint acceleration :math:`\ddot q_2` (least squares,
-:math:`Z\tau_{\varepsilon,0} = UU^T M_{eff}\ddot q_2` with :math:`U` an orthonormal basis
-of :math:`\mathrm{range}(Z)`). ``secondary_space="paper"``: :math:`Z = E_r N_r(I - A^+A)`
-as written (:math:`E_r` places the redundant joints), of dimension
-:math:`m - n_t - \mathrm{rank}(A)` — zero on the paper's arm; ``"task-null"``: the
-whole task-null torque space, :math:`Z = Z_0(I - A_0^+A_0)` with :math:`Z_0` a basis of
-:math:`\mathrm{null}(\vartheta)` and :math:`A_0 = G_\phi Z_0`, of dimension
-:math:`n_r - n_t - \mathrm{rank}(A_0)`. Either way :math:`\vartheta Z = 0` (the
-end-effector acceleration is unchanged) and the modal accelerations of the controlled
-modes are unchanged (:math:`AZ = 0`, resp. :math:`G_\phi Z = 0`), so the vibration
-objective keeps its optimum: the secondary task has the lowest priority.
+\tau_{\varepsilon,0}`. The task returns an acceleration :math:`\ddot q_2`, applied as the
+joint-space generalised force :math:`f = \bar m\ddot q_2` (:math:`\bar m = \mathrm{tr}
+M_{eff}/n_r`, the mean joint inertia: a posture spring :math:`-\bar m k_P(q - q_{ref})`
+is the gradient of a Euclidean joint-space potential). The torque added,
+:math:`\tau_2 = Uc`, is the admissible torque closest to :math:`f` in the
+inverse-inertia metric (the accelerations closest in the kinetic-energy metric):
+
+.. math::
+
+    c = \arg\min_c\ (Uc - f)^T M_{eff}^{-1}(Uc - f) + \rho\|A_U c\|^2,\qquad
+    \rho = \frac{\|U^TM_{eff}^{-1}U\|}{(\eta\|A_U\|)^2},\ \eta = 10^{-3},
+
+so that :math:`\tau_2^T\dot q = f^T\dot q` on every admissible motion (the force does
+the same work as the full one), and a force on one joint alone never accelerates that
+joint backwards (:math:`e_j^TM^{-1}U(U^TM^{-1}U)^{-1}U^TM^{-1}e_j \ge 0`).
+``secondary_space="paper"``: :math:`U` an orthonormal basis of :math:`Z = E_r N_r(I -
+A^+A)` as written (:math:`E_r` places the redundant joints), of dimension
+:math:`m - n_t - \mathrm{rank}(A)` — zero on the paper's arm — and :math:`\rho = 0`;
+``"task-null"``: :math:`U` an orthonormal basis of :math:`\mathrm{null}(\vartheta)` (the
+whole task-null torque space) and :math:`A_U = G_\phi U` the modal accelerations per
+unit of :math:`c`, kept out by the damped penalty :math:`\rho` rather than by a hard
+null space: directions with modal authority above :math:`\eta\|A_U\|` are suppressed by
+a factor :math:`\le\eta^2`, those far below it (the second singular value of
+:math:`A_U`, ~1e-8 of the first on this arm, the round-off of a rank-1 matrix) are
+used. A hard rank decision flickered between 1 and 2 at a threshold of 1e-8,
+switching the secondary space between one and two dimensions (600 times in 6 s) and
+kicking the torques. Either way :math:`\vartheta\tau_2 = 0` (the end-effector
+acceleration is unchanged) and the controlled modes' accelerations change by at most
+:math:`\eta^2` of what the unfiltered torque would cause, so the vibration objective
+keeps its optimum (``tau_eps`` and the eq. 23 residual are computed first and do not
+change): the secondary task has the lowest priority.
 """
 
 from __future__ import annotations
@@ -70,6 +89,7 @@ __all__ = ["PaperController", "PostureTask", "VibrationSettings"]
 Array = NDArray[np.float64]
 _COND_WARN = 1e6
 _COND_FAIL = 1e12
+_ETA_SECONDARY = 1e-3  # eta of the secondary task's damped modal penalty
 
 
 class VibrationSettings:
@@ -109,9 +129,22 @@ class VibrationSettings:
         self.predict = predict
 
     def state(self, T: Terms, basis: object) -> tuple[Array, Array]:
-        """Modal ``(phi, phid)`` used by the law (predicted if asked)."""
+        r"""Modal ``(phi, phid)`` used by the law (predicted if asked).
+
+        The prediction is the free oscillation about the static gravity deflection
+        :math:`\phi_g = a_g / K_\phi` (:attr:`Terms.a_g`), not about :math:`\phi = 0`:
+        rotated about zero, a beam's gravity sag reads as a modal rate
+        :math:`-\omega\sin(\omega\delta)\,\phi_g` that the damping law then fights
+        (on the Panda this destabilised the modal law; a horizontal planar arm has
+        :math:`a_g = 0` and is unchanged).
+        """
         if self.predict:
-            return basis.predict(T.phi, T.phid, 0.5 * self.control_dt)  # type: ignore[attr-defined, no-any-return]
+            K = basis.K_phi  # type: ignore[attr-defined]
+            phi_g = np.zeros_like(T.phi)
+            if T.a_g.shape == T.phi.shape:
+                np.divide(T.a_g, K, out=phi_g, where=K > 0)
+            phi, phid = basis.predict(T.phi - phi_g, T.phid, 0.5 * self.control_dt)  # type: ignore[attr-defined]
+            return phi + phi_g, phid
         return T.phi, T.phid
 
 
@@ -129,6 +162,13 @@ class PostureTask:
 
         \ddot q_2 = -k_P(q_r - q_{ref}) - k_D\dot q_r
             + k_L\,[\max(0, \delta - (q_r - q_{lo})) - \max(0, \delta - (q_{hi} - q_r))]
+
+    :class:`PaperController` applies it as the force :math:`\bar m\ddot q_2` (mean
+    joint inertia :math:`\bar m`): the gradient of the joint-space potential
+    :math:`\tfrac12\bar m k_P\|q_r - q_{ref}\|^2` plus a barrier that grows
+    quadratically inside the margin, and a damping. Projected onto the admissible torques
+    (see the module docstring), the arm settles at the posture closest to ``q_ref``
+    among those the task and the vibration objective leave free.
 
     Attributes:
         q_ref: ``(n_r,)`` posture [rad].
@@ -211,8 +251,10 @@ class PaperController(Controller):
         vibration: ``"paper"`` or ``"damping"``.
         control_dt: Control period [s] (modes above 0.8 pi / control_dt stay passive).
         predict: Half-period prediction of the modal state.
-        secondary: Case 2: ``secondary(terms) -> q_ddot_2`` ``(n_r,)``, the secondary
-            task realised through tau_eps0 of eq. (26) (e.g. :class:`PostureTask`).
+        secondary: Case 2: ``secondary(terms) -> q_ddot_2`` ``(n_r,)`` [rad/s^2], the
+            secondary task realised through tau_eps0 of eq. (26) as the force
+            ``mean(diag M) q_ddot_2`` projected onto the admissible torques (e.g.
+            :class:`PostureTask`).
         secondary_space: ``"paper"`` (eq. 26 as written) or ``"task-null"`` (see the
             module docstring).
         name: Label for tables.
@@ -361,22 +403,32 @@ class PaperController(Controller):
     def _secondary_torque(
         self, T: Terms, theta: Array, G_phi: Array, tr: list[int], N_r: Array, A: Array
     ) -> tuple[Array, int]:
-        # Z tau_eps0 with Z = E_r N_r (I - A^+ A), or Z_0 (I - A_0^+ A_0) on null(theta)
+        # tau_2 = U c, c = argmin (U c - f)^T M^-1 (U c - f) + rho |A_U c|^2 (module docstring)
         n_r = self.robot.n_r
         if self.secondary_space == "paper":
             Z = np.zeros((n_r, len(tr)))
             B = null_basis(A)
             Z[tr] = N_r @ (B @ B.T) if A.size else N_r
+            U, s, _ = np.linalg.svd(Z, full_matrices=False)
+            U = U[:, : int(np.count_nonzero(s > RANK_RTOL))]  # Z is made of projectors
+            A_U = np.zeros((0, U.shape[1]))
         else:
-            Z0 = null_basis(theta)
-            sel = self.terms.basis.omega < self.vib.omega_max
-            A0 = G_phi[sel] @ Z0
-            Z = Z0 @ null_basis(A0) if A0.size else Z0
-        U, s, _ = np.linalg.svd(Z, full_matrices=False)
-        r = int(np.count_nonzero(s > RANK_RTOL))  # Z is made of projectors: its scale is 1
-        U = U[:, :r]
+            U = null_basis(theta)
+            A_U = G_phi[self.terms.basis.omega < self.vib.omega_max] @ U
+        if U.shape[1] == 0:
+            return np.zeros(n_r), 0
         assert self.secondary is not None
-        return U @ (U.T @ (T.M_eff @ self.secondary(T))), r
+        M = T.M_eff
+        f = (np.trace(M) / n_r) * self.secondary(T)  # generalised force [N m]
+        MiU = spd_solve(M, U)
+        Q = U.T @ MiU
+        dim = U.shape[1]
+        if A_U.size:
+            s = np.linalg.svd(A_U, compute_uv=False)
+            if s[0] > 0.0:
+                Q = Q + (np.linalg.norm(Q, 2) / (_ETA_SECONDARY * s[0]) ** 2) * (A_U.T @ A_U)
+                dim -= int(np.count_nonzero(s > _ETA_SECONDARY * s[0]))
+        return U @ solve(Q, MiU.T @ f), dim
 
     def _null_torque(self, T: Terms, theta: Array) -> Array:
         # N = I - Jbar J with Jbar = M^-1 J^T (J M^-1 J^T)^-1, and M^-1 J^T = theta^T

@@ -293,16 +293,28 @@ _WORK: dict[str, Any] = {}
 def _work(i: int, manoeuvre: str) -> tuple[Row, Result, float]:
     w = _WORK
     t0 = time.perf_counter()
-    row, res = run_case(w["robot"], w["cases"][i], manoeuvre, w["mans"][manoeuvre], w["q0"],
-                        w["t_final"], w["control_dt"])
+    row, res = run_case(
+        w["robot"],
+        w["cases"][i],
+        manoeuvre,
+        w["mans"][manoeuvre],
+        w["q0"],
+        w["t_final"],
+        w["control_dt"],
+    )
     return row, res, time.perf_counter() - t0
 
 
-def reproduce(robot: FlexibleRobot, q0_deg: Sequence[float] = PAPER_Q0_DEG, *,
-              cases: Sequence[Case] | None = None, t_final: float = T_FINAL,
-              control_dt: float = 1e-3, jobs: int = 1,
-              progress: Callable[[str], None] | None = None,
-              ) -> tuple[list[Row], dict[tuple[str, str], Result]]:
+def reproduce(
+    robot: FlexibleRobot,
+    q0_deg: Sequence[float] = PAPER_Q0_DEG,
+    *,
+    cases: Sequence[Case] | None = None,
+    t_final: float = T_FINAL,
+    control_dt: float = 1e-3,
+    jobs: int = 1,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[list[Row], dict[tuple[str, str], Result]]:
     """Run every case on every manoeuvre.
 
     Args:
@@ -321,16 +333,20 @@ def reproduce(robot: FlexibleRobot, q0_deg: Sequence[float] = PAPER_Q0_DEG, *,
     cases = list(cases or default_cases())
     mans = manoeuvres(robot, q0)
     tasks = [(i, name) for i in range(len(cases)) for name in mans]
-    _WORK.update(robot=robot, cases=cases, mans=mans, q0=q0, t_final=t_final,
-                 control_dt=control_dt)
+    _WORK.update(robot=robot, cases=cases, mans=mans, q0=q0, t_final=t_final, control_dt=control_dt)
     out: dict[tuple[int, str], tuple[Row, Result]] = {}
 
     def done(i: int, name: str, row: Row, res: Result, wall: float) -> None:
         out[(i, name)] = (row, res)
         if progress:
-            progress(f"{cases[i].name:55s} {name:9s} {wall:5.1f} s  "
-                     + (f"diverged at {row.diverged_at:.3f} s" if row.diverged_at is not None
-                        else f"peak {1e3 * (row.peak_deflection_m or 0):.4f} mm"))
+            progress(
+                f"{cases[i].name:55s} {name:9s} {wall:5.1f} s  "
+                + (
+                    f"diverged at {row.diverged_at:.3f} s"
+                    if row.diverged_at is not None
+                    else f"peak {1e3 * (row.peak_deflection_m or 0):.4f} mm"
+                )
+            )
 
     if jobs <= 1:
         for i, name in tasks:
@@ -355,8 +371,13 @@ def _fmt(x: float | None, scale: float, digits: int = 3) -> str:
     return "—" if x is None else f"{x * scale:.{digits}g}"
 
 
-def write_table(rows: Sequence[Row], out_dir: Path, cases: Sequence[Case] | None = None) -> None:
-    """Write ``table.md`` and ``table.json`` to ``out_dir``."""
+def write_table(
+    rows: Sequence[Row],
+    out_dir: Path,
+    cases: Sequence[Case] | None = None,
+    caption: str | None = None,
+) -> None:
+    """Write ``table.md`` and ``table.json`` to ``out_dir`` (``caption``: default the paper's)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "table.json").write_text(json.dumps([r.as_dict() for r in rows], indent=1) + "\n")
     rec = {c.name for c in (cases or default_cases()) if c.recommended}
@@ -374,7 +395,7 @@ def write_table(rows: Sequence[Row], out_dir: Path, cases: Sequence[Case] | None
             f"| {_fmt(r.tracking_rms_m, 1e3)} | {_fmt(r.tracking_max_m, 1e3)} | {_fmt(tau, 1.0)} "
             f"| {_fmt(r.max_qdot, 1.0)} | {_fmt(r.us_per_step, 1.0)} |"
         )
-    caption = (
+    caption = caption or (
         "Paper arm (urdf/planar_5r.toml), q0 = [80, -145, 120, -60, -30] deg, 6 s at 1 kHz "
         "(zero-order hold) on the full coupled plant. Peak tip deflection over 0–5 s (not "
         "0–4.5 s, so that no controller can hide its deflection after the profile ends), residual "

@@ -124,6 +124,8 @@ class Terms:
         phid: ``(n_f,)`` their rates.
         q_r: ``(n_r,)`` joint positions used (``q_r`` or ``q_bar``).
         v_r: ``(n_r,)`` joint rates used.
+        a_g: ``(n_f,)`` modal accelerations of gravity alone, ``-M_m^T g_f(q)``
+            (the static load: ``phi = a_g / K_phi`` is the gravity sag).
     """
 
     x: Array
@@ -138,6 +140,7 @@ class Terms:
     phid: Array
     q_r: Array
     v_r: Array
+    a_g: Array = field(default_factory=lambda: np.zeros(0))
     _maps: tuple[Array, Array, Array, Array] | None = field(default=None, repr=False)
 
     def torque_maps(self) -> tuple[Array, Array, Array, Array]:
@@ -241,7 +244,8 @@ class TermEvaluator:
             a = -MmT @ g_f
             phi = self.basis.M_m_inv @ q[r:]
             phid = self.basis.M_m_inv @ v[r:]
+            a_g = -MmT @ robot.gravity(q)[r:]
         else:
             G, a = np.zeros((0, r)), np.zeros(0)
-            phi = phid = np.zeros(0)
-        return Terms(x, J @ v_r, Jdv, J, M_eff, b_r, G, a, phi, phid, q_r, v_r)
+            phi = phid = a_g = np.zeros(0)
+        return Terms(x, J @ v_r, Jdv, J, M_eff, b_r, G, a, phi, phid, q_r, v_r, a_g)

@@ -5,11 +5,24 @@ five: links 1–9 are the paper's steel-like links (1 m, A = 4.5e-4 m^2,
 rho = 8000 kg/m^3), link 10 its aluminium link (A = 2.25e-4 m^2). Two links bend in
 the plane: link 5, an *intermediate* beam that carries links 6–10 at its tip, and
 link 10, the terminal beam whose tip is the end-effector. With a planar task
-(n_t = 2) the arm has 8 redundant degrees of freedom.
+(n_t = 2) the arm has m = 8 redundant joints, m - n_t = 6 >= n_f = 4: section 4.3's
+first case, where case 2 imposes the modal closed loop (eq. 22) exactly — if
+rank(A) = n_f.
 
-This example loads the robot, prints its natural frequencies and imposes an
+The example loads the robot, prints its natural frequencies and imposes an
 open-loop joint motion (a smooth rest-to-rest swing of every joint) to show the
-vibration it excites (flexpin.simulate.simulate_prescribed).
+vibration it excites (flexpin.simulate.simulate_prescribed). Its controller section
+then
+
+* computes rank(A) of eq. (24) (``Diagnostics.rank_A`` and the singular values) on
+  the robot file, on the terminal beam alone and on a *variant* built in code with
+  two intermediate beams (links 5 and 9, steel, 2 modes each; n_f = 4);
+* checks case 2 with eq. (22) imposed in the controller's own model on the variant
+  (full rank): the modal accelerations are -D^d phi' - K phi to round-off;
+* runs the eq. (27) manoeuvre from a curled posture on the full coupled plant at
+  1 kHz: no vibration control, case 2 with eq. (22) imposed (it diverges: the
+  decoupled model of eq. 2 is far from the plant), case 2 on the exact coupled
+  model, and the null-space modal law, which removes the vibration.
 
 Run: ``python examples/hyper_redundant.py`` (``--short`` or ``FLEXPIN_SHORT=1`` for
 the headless short mode of the test suite).
@@ -18,19 +31,34 @@ the headless short mode of the test suite).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers import (
+    Controller,
+    NullSpaceController,
+    PaperController,
+    TaskTrajectory,
+    TermEvaluator,
+    computed_torque,
+    paper_bang_bang,
+)
+from controllers.reproduction import Case, Row, run_case, write_table
+from flexpin import Beam, Section
 from flexpin.result import Result
 from flexpin.robot import FlexibleRobot
 from flexpin.simulate import simulate_prescribed
 from flexpin.spec import load_robot
 from flexpin.urdf_gen import PlanarChain, planar_chain_urdf
+from flexpin.urdf_io import load_urdf_model
 
 Array = NDArray[np.float64]
 
@@ -99,6 +127,301 @@ def open_loop(robot: FlexibleRobot, duration: float, t_final: float) -> Result:
     return simulate_prescribed(robot, motion, t_final, record_dt=1e-2)
 
 
+# ---------------------------------------------------------------- closed loop
+#: Steel beam of ``urdf/planar_10r.toml``'s link 5 (square section, A = 4.5e-4 m^2).
+STEEL = {"E": 200e9, "rho": 8000.0, "section": Section(0.00045, 1.6875e-8, 1.6875e-8)}
+#: Closed-loop start [deg]: the arm curled into a half circle (tip 5.67 m from the base).
+#: ``Q0_DEG`` is nearly stretched (tip at 9.89 m of 10 m, rigid Jacobian singular values
+#: 19.4 and 0.45): no room there for the 2.07 m line of eq. (27).
+Q_CL_DEG = np.array([60.0] + [-20.0] * 9)
+CONTROL_DT = 1e-3  # [s]
+#: Time on the eq. (27) reference at which the single-state checks evaluate the law [s]
+#: (the start: x_d at the state's own tip, so that the outer loop asks a few m/s^2).
+T_EVAL = 0.0
+NO_VIBRATION = "computed torque, equivalent-rigid (no vibration control)"
+CASE2 = "paper case 2, eq. (22) imposed"
+CASE2_EXACT = "paper case 2, eq. (22) imposed, exact model + null-space damping"
+VIBRATION = "null space, modal damping (vibration control)"
+#: Self-motion damping k_N [1/s] of both laws (no posture stiffness: with k_P = 25 the
+#: 8-dimensional self-motion returns with a 0.75 s pole, and the beams' quasi-static
+#: deflection follows it into the residual window).
+SELF_MOTION: dict[str, Any] = {"self_motion_damping": 20.0}
+
+
+def variant_robot() -> FlexibleRobot:
+    """The 10R arm with two *intermediate* beams: links 5 and 9, steel, 2 modes each.
+
+    Same URDF and n_f = 4 as ``urdf/planar_10r.toml``, but no terminal beam: each beam
+    carries part of the chain at its tip, and rank(A) = n_f (:func:`rank_of_A`).
+    """
+    beams = [Beam(link, n_modes=2, **STEEL) for link in ("link5", "link9")]  # type: ignore[arg-type]
+    return FlexibleRobot(load_urdf_model(URDF_FILE), beams, end_effector="ee", task_axes=(0, 1))
+
+
+def terminal_only_robot() -> FlexibleRobot:
+    """The 10R arm with only its terminal aluminium link 10 flexible (2 modes)."""
+    beam = Beam("link10", E=69e9, rho=2700.0, section=Section.square(0.015), n_modes=2)
+    return FlexibleRobot(load_urdf_model(URDF_FILE), [beam], end_effector="ee", task_axes=(0, 1))
+
+
+def sample_states(
+    robot: FlexibleRobot, q_r: Array, count: int, seed: int
+) -> list[tuple[Array, Array]]:
+    """``count`` random states ``(q, v)`` near ``q_r``, the beams vibrating.
+
+    Joints within ~0.05 rad and 0.01 rad/s of ``q_r`` at rest, modal amplitudes ~0.1 mm
+    and rates ~10 mm/s.
+    """
+    rng = np.random.default_rng(seed)
+    return [
+        (
+            np.concatenate(
+                [q_r + 0.05 * rng.normal(size=robot.n_r), 1e-4 * rng.normal(size=robot.n_f)]
+            ),
+            np.concatenate([0.01 * rng.normal(size=robot.n_r), 1e-2 * rng.normal(size=robot.n_f)]),
+        )
+        for _ in range(count)
+    ]
+
+
+def case2_controller(robot: FlexibleRobot, q_r: Array, **kw: Any) -> PaperController:
+    """Case 2 with eq. (22) imposed (``vibration="paper"``): the paper's model and split.
+
+    The reference is eq. (27) from the rigid tip at ``q_r``.
+    """
+    x0 = TermEvaluator(robot).kinematics(q_r, np.zeros(robot.n_r))[0]
+    return PaperController(robot, paper_bang_bang(x0), case=2, vibration="paper", **kw)
+
+
+def rank_of_A(robot: FlexibleRobot, q_r: Array, count: int = 10, seed: int = 0) -> dict[str, float]:
+    r"""Rank of eq. (24)'s :math:`A = G_{\phi,r}(I - \vartheta_{\tau_r}^+\vartheta_{\tau_r})`.
+
+    At ``count`` random states near ``q_r``: the rank case 2 works with
+    (``Diagnostics.rank_A``: singular values above 1e-8 of the largest) and the spread
+    of :math:`\sigma_{min}/\sigma_{max}` of :math:`A`.
+
+    Returns:
+        ``rank_min``, ``rank_max``, ``n_f``, ``s_ratio_min``, ``s_ratio_max``.
+    """
+    ranks, ratios = [], []
+    for q, v in sample_states(robot, q_r, count, seed):
+        ctrl = case2_controller(robot, q[: robot.n_r], predict=False)
+        _, diag = ctrl.compute(T_EVAL, q, v)
+        theta, _, G_phi, _ = ctrl.terms(q, v).torque_maps()
+        tr = list(ctrl.split.redundant)
+        th_r = theta[:, tr]
+        N_r = np.eye(len(tr)) - th_r.T @ np.linalg.solve(th_r @ th_r.T, th_r)
+        s = np.linalg.svd(G_phi[:, tr] @ N_r, compute_uv=False)
+        ranks.append(diag.rank_A)
+        ratios.append(float(s[-1] / s[0]))
+    return {
+        "rank_min": float(min(ranks)),
+        "rank_max": float(max(ranks)),
+        "n_f": float(robot.n_f),
+        "s_ratio_min": min(ratios),
+        "s_ratio_max": max(ratios),
+    }
+
+
+def case2_model_residual(
+    robot: FlexibleRobot, q_r: Array, count: int = 10, seed: int = 1
+) -> dict[str, float]:
+    r"""Case 2 in the controller's own model: eq. (22) and the task, worst relative errors.
+
+    The model (decoupled, eq. 2 and 7) gives :math:`\ddot\phi = a_\phi + G_\phi\tau` and
+    :math:`\ddot x = \vartheta\tau + \chi`; case 2 should make them
+    :math:`-D^d_\phi\dot\phi - K_\phi\phi` and :math:`\ddot x_{cmd}` exactly when
+    rank(A) = n_f. Errors are relative to the size of the summed terms
+    (:math:`\|a_\phi\| + \|G_\phi\tau\|`, resp. :math:`\|\chi\| + \|\vartheta\tau\|`).
+
+    Returns:
+        ``modal`` and ``task`` worst relative errors over the states.
+    """
+    modal = task = 0.0
+    for q, v in sample_states(robot, q_r, count, seed):
+        ctrl = case2_controller(robot, q[: robot.n_r], predict=False)
+        b, t = ctrl.terms.basis, T_EVAL
+        tau, _ = ctrl.compute(t, q, v)
+        T = ctrl.terms(q, v)
+        theta, chi, G_phi, a_phi = T.torque_maps()
+        want = -2.0 * ctrl.vib.xi_d * b.omega * T.phid - b.K_phi * T.phi  # eq. (22)
+        got = a_phi + G_phi @ tau
+        modal = max(
+            modal,
+            float(np.linalg.norm(got - want))
+            / (float(np.linalg.norm(a_phi)) + float(np.linalg.norm(G_phi @ tau))),
+        )
+        x_cmd = ctrl.x_cmd(t, T.x, T.xd)
+        task = max(
+            task,
+            float(np.linalg.norm(theta @ tau + chi - x_cmd))
+            / (float(np.linalg.norm(chi)) + float(np.linalg.norm(theta @ tau))),
+        )
+    return {"modal": modal, "task": task}
+
+
+def closed_loop_cases(full: bool) -> list[Case]:
+    """No vibration control, case 2 with eq. (22) imposed, the null-space modal law."""
+    cases = [
+        Case(
+            NO_VIBRATION,
+            lambda r, t, q: computed_torque(r, t, coordinates="equivalent-rigid", **SELF_MOTION),
+        ),
+        Case(CASE2, lambda r, t, q: PaperController(r, t, case=2, vibration="paper")),
+    ]
+    if full:
+        cases.append(
+            Case(
+                CASE2_EXACT,
+                lambda r, t, q: PaperController(
+                    r,
+                    t,
+                    case=2,
+                    vibration="paper",
+                    model="exact",
+                    self_motion_damping=20.0,
+                    posture_stiffness=25.0,
+                ),
+            )
+        )
+    cases.append(
+        Case(VIBRATION, lambda r, t, q: NullSpaceController(r, t, **SELF_MOTION), recommended=True)
+    )
+    return cases
+
+
+def run_row(
+    robot: FlexibleRobot, case: Case, traj: TaskTrajectory, q0: Array, t_final: float
+) -> tuple[Row, Result | None]:
+    """:func:`run_case`, with a blow-up inside the plant's solve also reported as a row."""
+    made: dict[str, Controller] = {}
+
+    def make(r: FlexibleRobot, t: TaskTrajectory, q: Array) -> Controller:
+        made["c"] = case.make(r, t, q)
+        return made["c"]
+
+    try:
+        return run_case(
+            robot, dataclasses.replace(case, make=make), "eq. (27)", traj, q0, t_final, CONTROL_DT
+        )
+    except np.linalg.LinAlgError:  # NaN reached the plant's mass matrix before its check
+        log = made["c"].log
+        t = log[-1][0] if log else 0.0
+        return Row(
+            case.name, "eq. (27)", t, None, None, None, None, [None] * robot.n_r, None, None
+        ), None
+
+
+def tip_lines(res: Result, peak: tuple[float, float], resid: tuple[float, float]) -> str:
+    """Peak and residual |tip deflection| per beam tip [mm, um]."""
+    t = res.t
+    parts = []
+    for k, label in enumerate(res.tip_labels):
+        w = np.abs(res.tip_deflection[:, k])
+        p = w[(t >= peak[0]) & (t <= peak[1])].max()
+        sel = (t >= resid[0]) & (t <= resid[1])
+        r = f"{1e6 * w[sel].max():.3g} um" if sel.any() and t[-1] >= resid[1] - 1e-9 else "—"
+        parts.append(f"{label}: peak {1e3 * p:.4g} mm, residual {r}")
+    return "; ".join(parts)
+
+
+def table_markdown(
+    rows: list[Row], cases: list[Case], peak: tuple[float, float], resid: tuple[float, float]
+) -> str:
+    """The ``flexpin paper`` table (same columns, :func:`write_table`) for these rows."""
+    with tempfile.TemporaryDirectory() as d:
+        write_table(rows, Path(d), cases)
+        body = (Path(d) / "table.md").read_text().split("\n\n", 1)[1]
+    return body.replace("0-5 s", f"{peak[0]:g}-{peak[1]:g} s").replace(
+        "5-6 s", f"{resid[0]:g}-{resid[1]:g} s"
+    )
+
+
+class ControllerReport(NamedTuple):
+    """What :func:`controller_section` measured.
+
+    Attributes:
+        lines: The report, to print.
+        ranks: :func:`rank_of_A` per robot label.
+        model_error: :func:`case2_model_residual` on the variant.
+        rows: Closed-loop rows per robot label (``"variant"``, ``"urdf/planar_10r.toml"``).
+    """
+
+    lines: list[str]
+    ranks: dict[str, dict[str, float]]
+    model_error: dict[str, float]
+    rows: dict[str, list[Row]]
+
+
+def controller_section(short: bool = False) -> ControllerReport:
+    """Rank of A, case 2 in its own model, and the closed loops on the plant."""
+    out = []
+    ranks: dict[str, dict[str, float]] = {}
+    table: dict[str, list[Row]] = {}
+    q_cl = np.deg2rad(Q_CL_DEG)
+    file_robot, variant = load_robot(ROBOT_FILE), variant_robot()
+    n = 3 if short else 10
+    m = file_robot.n_r - file_robot.n_t
+    out.append(
+        f"Section 4.3: m = n_r - n_t = {m} redundant joints, m - n_t = {m - file_robot.n_t} "
+        f">= n_f = {file_robot.n_f}: case 2 can impose eq. (22) exactly iff rank(A) = n_f."
+    )
+    for label, robot in (
+        ("urdf/planar_10r.toml (link5 intermediate + link10 terminal, 2 modes each)", file_robot),
+        ("link10 only (terminal, 2 modes)", terminal_only_robot()),
+        ("variant: link5 + link9 intermediate, 2 modes each", variant),
+    ):
+        rk = ranks[label] = rank_of_A(robot, q_cl, count=n)
+        out.append(
+            f"  rank(A) {label}: {rk['rank_min']:.0f}..{rk['rank_max']:.0f} of n_f = "
+            f"{rk['n_f']:.0f}, sigma_min/sigma_max {rk['s_ratio_min']:.2g}..{rk['s_ratio_max']:.2g}"
+        )
+    res2 = case2_model_residual(variant, q_cl, count=n)
+    out.append(
+        f"  case 2 on the variant, in the controller's model: eq. (22) relative error "
+        f"{res2['modal']:.2g}, task {res2['task']:.2g} (worst of {n} states)"
+    )
+    phase, t_final = (0.1, 0.6) if short else (1.5, 6.0)
+    peak, resid = ((0.0, 0.5), (0.5, 0.6)) if short else ((0.0, 5.0), (5.0, 6.0))
+    runs: list[tuple[str, FlexibleRobot, list[Case]]] = [
+        ("variant", variant, closed_loop_cases(not short))
+    ]
+    if not short:
+        runs.append(
+            ("urdf/planar_10r.toml", file_robot, [closed_loop_cases(False)[i] for i in (0, 2)])
+        )
+    for label, robot, cases in runs:
+        x0 = TermEvaluator(robot).kinematics(q_cl, np.zeros(robot.n_r))[0]
+        traj = paper_bang_bang(x0, phase=phase)
+        out.append("")
+        out.append(
+            f"Closed loop, {label}: q0 = {Q_CL_DEG.tolist()} deg, eq. (27) with phases of "
+            f"{phase:g} s, {t_final:g} s at 1 kHz on the full coupled plant"
+        )
+        rows = []
+        for case in cases:
+            row, res = run_row(robot, case, traj, q_cl, t_final)
+            if res is not None and row.diverged_at is None:
+                row = dataclasses.replace(row, **_windowed(res, peak, resid))
+                out.append(f"  {case.name}: {tip_lines(res, peak, resid)}")
+            else:
+                out.append(f"  {case.name}: diverged at {row.diverged_at:.4g} s")
+            rows.append(row)
+        out.append("")
+        out.append(table_markdown(rows, cases, peak, resid))
+        table[label] = rows
+    return ControllerReport(out, ranks, res2, table)
+
+
+def _windowed(res: Result, peak: tuple[float, float], resid: tuple[float, float]) -> dict[str, Any]:
+    """Peak and residual deflection of a row over the given windows [m]."""
+    reached = res.t[-1] >= resid[1] - 1e-9
+    return {
+        "peak_deflection_m": res.max_tip_deflection(*peak),
+        "residual_deflection_m": res.max_tip_deflection(*resid) if reached else None,
+    }
+
+
 def main(short: bool = False) -> dict[str, float]:
     """Run the example; returns the headline numbers.
 
@@ -124,11 +447,10 @@ def main(short: bool = False) -> dict[str, float]:
         print(f"  {key} = {value:.4g}")
 
     # ------------------------------------------------------------------------------
-    # CONTROLLER COMPARISON — to be added by the main session once controllers/
-    # exists (the same manoeuvre as an end-effector task, tracked by each controller
-    # on this 8-fold redundant arm, peak deflections side by side). Nothing here
-    # controls the arm yet: the run above is open loop.
+    # CONTROLLER COMPARISON (section 4.3, first case: m - n_t >= n_f)
     # ------------------------------------------------------------------------------
+    print()
+    print("\n".join(controller_section(short).lines))
     return peaks
 
 

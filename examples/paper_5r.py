@@ -41,7 +41,7 @@ def main(short: bool = False) -> int:
     ]
     rows = []
     for case in cases:
-        row, res = run_case(robot, case, "bang-bang", traj, q0, t_final=t_final)
+        row, _ = run_case(robot, case, "bang-bang", traj, q0, t_final=t_final)
         rows.append(row)
         print(
             f"{case.name}: peak tip deflection {1e3 * (row.peak_deflection_m or 0):.4f} mm, "

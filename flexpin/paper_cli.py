@@ -38,10 +38,17 @@ def add_parser(sub: Any) -> None:
         help="run only controllers whose name contains one of these texts",
     )
     p.add_argument("--t-final", type=float, default=6.0, help="duration [s] (default 6)")
-    p.add_argument("--jobs", type=int, default=1,
-                   help="parallel runs (default 1; more makes the us/step column noisier)")
-    p.add_argument("--paper-only", action="store_true",
-                   help="skip the rows beyond the paper (torque limits, estimation, ...)")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="parallel runs (default 1; more makes the us/step column noisier)",
+    )
+    p.add_argument(
+        "--paper-only",
+        action="store_true",
+        help="skip the rows beyond the paper (torque limits, estimation, ...)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--no-animation", action="store_true", help="skip results/paper/animation.html")
     p.add_argument("--json", action="store_true", help="print the table as a JSON list")
@@ -54,15 +61,18 @@ def run(a: argparse.Namespace) -> int:
     from controllers.reproduction import all_cases, default_cases, reproduce, write_table
     from flexpin.spec import load_robot
 
+    if a.jobs < 1:
+        raise FlexpinError(f"--jobs must be >= 1, got {a.jobs}")
     robot_file = Path(a.robot) if a.robot else repository_root() / "urdf" / "planar_5r.toml"
     robot = load_robot(robot_file)
-    cases = default_cases()
+    every = default_cases() if a.paper_only else all_cases()
+    cases = every
     if a.only:
-        cases = [c for c in cases if any(s.lower() in c.name.lower() for s in a.only)]
+        cases = [c for c in every if any(s.lower() in c.name.lower() for s in a.only)]
         if not cases:
             raise FlexpinError(
                 f"--only {a.only}: no controller matches; controllers are: "
-                + "; ".join(c.name for c in default_cases())
+                + "; ".join(c.name for c in every)
             )
     say = None if a.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
     rows, results = reproduce(robot, cases=cases, t_final=a.t_final, jobs=a.jobs, progress=say)

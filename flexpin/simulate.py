@@ -223,16 +223,21 @@ def simulate(
             break
         # classical RK4; stage inputs are the held sample or tau(t_i, q_i, v_i)
         u1 = tau
-        a1 = fd(q, v, u1)
-        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-        u2 = tau if held else _torque(fn(t + 0.5 * h, q2, v2), r)
-        a2 = fd(q2, v2, u2)
-        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-        u3 = tau if held else _torque(fn(t + 0.5 * h, q3, v3), r)
-        a3 = fd(q3, v3, u3)
-        q4, v4 = q + h * v3, v + h * a3
-        u4 = tau if held else _torque(fn(t + h, q4, v4), r)
-        a4 = fd(q4, v4, u4)
+        try:
+            a1 = fd(q, v, u1)
+            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+            u2 = tau if held else _torque(fn(t + 0.5 * h, q2, v2), r)
+            a2 = fd(q2, v2, u2)
+            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+            u3 = tau if held else _torque(fn(t + 0.5 * h, q3, v3), r)
+            a3 = fd(q3, v3, u3)
+            q4, v4 = q + h * v3, v + h * a3
+            u4 = tau if held else _torque(fn(t + h, q4, v4), r)
+            a4 = fd(q4, v4, u4)
+        except np.linalg.LinAlgError as e:  # a stage state so wild that M cannot be solved
+            raise _diverged(
+                robot, t, q, v, f"the dynamics could not be solved: {e}", partial()
+            ) from None
         dw = (h / 6.0) * float(u1 @ v[:r] + 2.0 * (u2 @ v2[:r] + u3 @ v3[:r]) + u4 @ v4[:r])
         q = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
         v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
@@ -341,14 +346,27 @@ def simulate_prescribed(
     base_meta = {"mode": "prescribed", "dt_s": h, "robot": robot.name, **(meta or {})}
     for step in range(n_steps):
         i = 2 * step
-        if step:
-            a1, _ = accel(i, qf, vf)
-        q2, v2 = qf + 0.5 * h * vf, vf + 0.5 * h * a1
-        a2, _ = accel(i + 1, q2, v2)
-        q3, v3 = qf + 0.5 * h * v2, vf + 0.5 * h * a2
-        a3, _ = accel(i + 1, q3, v3)
-        q4, v4 = qf + h * v3, vf + h * a3
-        a4, _ = accel(i + 2, q4, v4)
+        try:
+            if step:
+                a1, _ = accel(i, qf, vf)
+            q2, v2 = qf + 0.5 * h * vf, vf + 0.5 * h * a1
+            a2, _ = accel(i + 1, q2, v2)
+            q3, v3 = qf + 0.5 * h * v2, vf + 0.5 * h * a2
+            a3, _ = accel(i + 1, q3, v3)
+            q4, v4 = qf + h * v3, vf + h * a3
+            a4, _ = accel(i + 2, q4, v4)
+        except np.linalg.LinAlgError as e:
+            part = _result(
+                robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], {**base_meta, "diverged": True}
+            )
+            raise _diverged(
+                robot,
+                step * h,
+                np.r_[mq[i], qf],
+                np.r_[mv[i], vf],
+                f"the dynamics could not be solved: {e}",
+                part,
+            ) from None
         qf = qf + (h / 6.0) * (vf + 2.0 * (v2 + v3) + v4)
         vf = vf + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
         if not math.isfinite(float(qf.sum() + vf.sum())):
