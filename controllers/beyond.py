@@ -24,7 +24,13 @@ from controllers.trajectory import TaskTrajectory
 from flexpin.exceptions import ControllerError, FlexpinWarning, SimulationDivergedError
 from flexpin.robot import FlexibleRobot
 
-__all__ = ["PLANT_DAMPING", "beyond_cases", "peak_torques", "perturbed_robot"]
+__all__ = [
+    "PLANT_DAMPING",
+    "SECONDARY_LIMITS",
+    "beyond_cases",
+    "peak_torques",
+    "perturbed_robot",
+]
 
 Array = NDArray[np.float64]
 #: Nominal plant damping ratio for the damping-error rows (the paper arm has 0).
@@ -120,11 +126,20 @@ def _model_error(**kw: float) -> Any:
     return make
 
 
-def _secondary(with_task: bool) -> Any:
+#: Joint limits of the secondary-task row, about q0 [rad]: every posture at the final
+#: end-effector position has a joint at least 37.7 deg from q0 (minimax, SLSQP).
+SECONDARY_LIMITS = np.deg2rad(45.0)
+
+
+def _secondary(with_task: bool, limits: float | None = None) -> Any:
     def make(robot: FlexibleRobot, traj: TaskTrajectory, q0: Array) -> Controller:
         kw: dict[str, Any] = {}
         if with_task:
-            kw = {"secondary": PostureTask(q0, stiffness=25.0), "secondary_space": "task-null"}
+            lo, hi = (None, None) if limits is None else (q0 - limits, q0 + limits)
+            kw = {
+                "secondary": PostureTask(q0, stiffness=25.0, lower=lo, upper=hi),
+                "secondary_space": "task-null",
+            }
         return PaperController(
             robot,
             traj,
@@ -151,7 +166,11 @@ def beyond_cases() -> list[Case]:
         Case(
             "QP torque limits 60 %", _qp(0.6), note="path slows down when the torques cannot follow"
         ),
-        Case("QP torque limits 40 %", _qp(0.4), note=""),
+        Case(
+            "QP torque limits 40 %",
+            _qp(0.4),
+            note="vibration demand scaled to the torque authority (anti-windup)",
+        ),
         Case(
             "QP torque limits 40 %, no vibration feedback",
             _qp(0.4, reference=lambda r, t: NullSpaceController(r, t, vibration="none")),
@@ -186,6 +205,11 @@ def beyond_cases() -> list[Case]:
             "paper case 2 (damping), ER, + posture via tau_eps0",
             _secondary(True),
             note="PostureTask at the lowest priority (task-null space)",
+        ),
+        Case(
+            "paper case 2 (damping), ER, + posture, joint limits +-45 deg",
+            _secondary(True, SECONDARY_LIMITS),
+            note="PostureTask with joint limits q0 +- 45 deg (margin 0.2 rad)",
         ),
         Case("model error: EI +20 %", _model_error(E=1.2), note="controller's model only"),
         Case("model error: EI -20 %", _model_error(E=0.8), note=""),

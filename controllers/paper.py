@@ -46,9 +46,10 @@ inverse-inertia metric (the accelerations closest in the kinetic-energy metric):
     c = \arg\min_c\ (Uc - f)^T M_{eff}^{-1}(Uc - f) + \rho\|A_U c\|^2,\qquad
     \rho = \frac{\|U^TM_{eff}^{-1}U\|}{(\eta\|A_U\|)^2},\ \eta = 10^{-3},
 
-so that :math:`\tau_2^T\dot q = f^T\dot q` on every admissible motion (the force does
-the same work as the full one), and a force on one joint alone never accelerates that
-joint backwards (:math:`e_j^TM^{-1}U(U^TM^{-1}U)^{-1}U^TM^{-1}e_j \ge 0`).
+so that (for :math:`\rho = 0`) :math:`\tau_2^T\dot q = f^T\dot q` on every motion
+:math:`\dot q \in M_{eff}^{-1}\mathrm{range}(U)` (the force does the same work as the
+full one), and a force on one joint alone never accelerates that joint backwards
+(:math:`e_j^TM^{-1}U(U^TM^{-1}U + \rho A_U^TA_U)^{-1}U^TM^{-1}e_j \ge 0`).
 ``secondary_space="paper"``: :math:`U` an orthonormal basis of :math:`Z = E_r N_r(I -
 A^+A)` as written (:math:`E_r` places the redundant joints), of dimension
 :math:`m - n_t - \mathrm{rank}(A)` — zero on the paper's arm — and :math:`\rho = 0`;
@@ -56,15 +57,15 @@ A^+A)` as written (:math:`E_r` places the redundant joints), of dimension
 whole task-null torque space) and :math:`A_U = G_\phi U` the modal accelerations per
 unit of :math:`c`, kept out by the damped penalty :math:`\rho` rather than by a hard
 null space: directions with modal authority above :math:`\eta\|A_U\|` are suppressed by
-a factor :math:`\le\eta^2`, those far below it (the second singular value of
+a factor of order :math:`\eta^2`, those far below it (the second singular value of
 :math:`A_U`, ~1e-8 of the first on this arm, the round-off of a rank-1 matrix) are
 used. A hard rank decision flickered between 1 and 2 at a threshold of 1e-8,
 switching the secondary space between one and two dimensions (600 times in 6 s) and
 kicking the torques. Either way :math:`\vartheta\tau_2 = 0` (the end-effector
-acceleration is unchanged) and the controlled modes' accelerations change by at most
-:math:`\eta^2` of what the unfiltered torque would cause, so the vibration objective
-keeps its optimum (``tau_eps`` and the eq. 23 residual are computed first and do not
-change): the secondary task has the lowest priority.
+acceleration is unchanged) and the controlled modes' accelerations change by a fraction
+of order :math:`\eta^2` of what the unfiltered torque would cause (below 1e-5, tested),
+so the vibration objective keeps its optimum (``tau_eps`` and the eq. 23 residual are
+computed first and do not change): the secondary task has the lowest priority.
 """
 
 from __future__ import annotations

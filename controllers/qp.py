@@ -42,29 +42,69 @@ the task equation exactly, so when no bound is active the optimum is
 unconstrained law. ProxQP (dense, box constraints) is warm started from the previous
 step; the torque returned is clipped to the box (ProxQP's primal residual is
 ``eps_abs``), so the bounds hold exactly.
+
+Vibration anti-windup. Tracked as such, the reference's modal-damping feedback goes
+through the saturated actuators as whatever the QP's projection makes of it: on the
+paper arm at 40 % of the peak torques it pumped the first free-joint mode (55 Hz) into
+a limit cycle, torques chattering between the bounds (~14 mm at the tip). With a base
+reference :math:`\tau_0` (the same law without its vibration feedback; default: the
+recommended law with ``vibration="none"``), the demand :math:`\tau_v = \tau_{ref} -
+\tau_0` is made consistent with the torque authority in two steps:
+
+1. Demand scaling: the QP above tracks :math:`\tau_0 + \alpha\tau_v`, with
+   :func:`vibration_scale` the largest :math:`\alpha \in [0, 1]` inside the limits
+   (if none is, the one closest to them). The modal feedback is the reference's own,
+   at a lower gain :math:`\alpha`, instead of a distortion of it; :math:`\alpha = 1`
+   whenever :math:`\tau_{ref}` is within the limits, so the law is then exactly the
+   unconstrained one.
+2. Leftover: the rest, :math:`\tau_\ell = (1 - \alpha)\tau_v`, through the headroom
+   the QP's torque :math:`\tau_1` leaves, with the same modal effect scaled by
+   :math:`\beta`:
+
+   .. math::
+
+       \min_{\delta, \beta}\ (1 - \beta)^2 + \epsilon\frac{(\delta - \beta\tau_\ell)^T
+         M_{eff}^{-1}(\delta - \beta\tau_\ell)}{\tau_\ell^T M_{eff}^{-1}\tau_\ell}
+       \quad\text{s.t.}\quad G_\phi\delta = \beta G_\phi\tau_\ell,\
+       \vartheta\delta = 0,\ \tau_{min} \le \tau_1 + \delta \le \tau_{max},\
+       0 \le \beta \le 1
+
+   (:math:`\epsilon = 0.1` weighs the change of the joint accelerations, in the
+   kinetic-energy metric, against :math:`\beta`): other joints may realise the modal
+   effect the saturated ones cannot, the task acceleration is untouched, and
+   :math:`\delta = 0` is always feasible.
+
+Whenever :math:`\tau_0 + \alpha\tau_v` is inside the limits (the QP then returns it,
+the path clock on schedule), the modal accelerations the feedback adds are
+:math:`\alpha + \beta(1 - \alpha) \in [0, 1]` times the reference's: the saturated
+loop damps like the reference at a lower rate and never reverses its feedback. Only
+when no :math:`\alpha` fits does the QP's projection act on the (scaled) demand.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import proxsuite
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.base import Controller, Diagnostics, Gains
-from controllers.linalg import spd_solve
+from controllers.linalg import null_basis, spd_solve
 from controllers.nullspace import NullSpaceController
 from controllers.terms import TermEvaluator
 from controllers.trajectory import TaskTrajectory
 from flexpin.exceptions import ControllerError
 from flexpin.robot import FlexibleRobot
 
-__all__ = ["TorqueLimitedController", "torque_bounds"]
+__all__ = ["TorqueLimitedController", "torque_bounds", "vibration_scale"]
 
 Array = NDArray[np.float64]
 _INF = 1e20  # ProxQP's "no bound"
+_EPS_JOINT = 0.1  # epsilon of the leftover step (joint accelerations, kinetic-energy metric)
 
 
 def torque_bounds(
@@ -104,6 +144,48 @@ def torque_bounds(
             f"({lo[j]!r} > {hi[j]!r} N m)"
         )
     return lo, hi
+
+
+def vibration_scale(tau_0: Array, tau_v: Array, tau_min: Array, tau_max: Array) -> float:
+    r"""Largest :math:`\alpha \in [0, 1]` with :math:`\tau_0 + \alpha\tau_v` inside the limits.
+
+    If no :math:`\alpha` is, the one that minimises the normalised violation
+
+    .. math::
+
+        V(\alpha) = \sum_j \Big(\frac{\max(0, \tau_{0,j} + \alpha\tau_{v,j} - \tau_{max,j})
+            + \max(0, \tau_{min,j} - \tau_{0,j} - \alpha\tau_{v,j})}
+            {\tau_{max,j} - \tau_{min,j}}\Big)^2
+
+    (convex, piecewise quadratic: the minimum is at a breakpoint, an end or a stationary
+    point of a piece), the largest of the minimisers.
+
+    Args:
+        tau_0: ``(n_r,)`` base torque [N m].
+        tau_v: ``(n_r,)`` the vibration demand [N m].
+        tau_min: ``(n_r,)`` lower limits [N m].
+        tau_max: ``(n_r,)`` upper limits [N m].
+    """
+    w = np.maximum(tau_max - tau_min, 1e-300)
+    nz = tau_v != 0.0
+    bp = np.concatenate(
+        [(tau_max[nz] - tau_0[nz]) / tau_v[nz], (tau_min[nz] - tau_0[nz]) / tau_v[nz]]
+    )
+    pts = np.unique(np.clip(np.concatenate([[0.0, 1.0], bp]), 0.0, 1.0))
+    cand = [pts]
+    for a in 0.5 * (pts[1:] + pts[:-1]):  # the stationary point of each piece
+        t = tau_0 + a * tau_v
+        up, dn = t > tau_max, t < tau_min
+        act = up | dn
+        k = (tau_v[act] / w[act]) ** 2
+        if k.sum() > 0.0:
+            b = np.where(up, tau_max, tau_min)[act]
+            r = (tau_0[act] - b) * tau_v[act] / w[act] ** 2
+            cand.append(np.array([np.clip(-r.sum() / k.sum(), 0.0, 1.0)]))
+    c = np.concatenate(cand)
+    t = tau_0[None, :] + c[:, None] * tau_v[None, :]
+    V = (((np.maximum(0.0, t - tau_max) + np.maximum(0.0, tau_min - t)) / w) ** 2).sum(axis=1)
+    return float(c[V <= V.min() * (1.0 + 1e-9) + 1e-24].max())
 
 
 class _PathClock(TaskTrajectory):
@@ -168,6 +250,13 @@ class TorqueLimitedController(Controller):
             torques the QP tracks, built on the time-scaled reference (default: the
             recommended :class:`~controllers.nullspace.NullSpaceController` with this
             controller's model, coordinates and gains). Give it the same gains.
+        base_reference: The same law without its vibration feedback, same signature
+            (default: with the default ``reference``, the same
+            :class:`~controllers.nullspace.NullSpaceController` with
+            ``vibration="none"``; with a custom one, none). ``None`` with a custom
+            reference, or ``anti_windup=False``: the reference is tracked as it is.
+        anti_windup: Scale the vibration demand to the torque authority (see the
+            module docstring).
         gains: Outer-loop PD gains.
         model: ``"decoupled"`` or ``"exact"`` (the QP's maps, and the default reference's).
         coordinates: ``"joint"`` or ``"equivalent-rigid"``.
@@ -193,6 +282,8 @@ class TorqueLimitedController(Controller):
         tau_max: ArrayLike,
         tau_min: ArrayLike | None = None,
         reference: ReferenceFactory | None = None,
+        base_reference: ReferenceFactory | None = None,
+        anti_windup: bool = True,
         gains: Gains | None = None,
         model: str = "decoupled",
         coordinates: str = "equivalent-rigid",
@@ -226,21 +317,19 @@ class TorqueLimitedController(Controller):
                 raise ControllerError(f"{self.name}: {k} must be positive and finite, got {w!r}")
         self.clock = _PathClock(trajectory)
         if reference is None:
-            self.reference: Controller = NullSpaceController(
-                robot,
-                self.clock,
-                gains=self.gains,
-                model=model,
-                coordinates=coordinates,
-                control_dt=control_dt,
-            )
-        else:
-            self.reference = reference(robot, self.clock)
-            if not isinstance(self.reference, Controller) or self.reference.robot is not robot:
-                raise ControllerError(
-                    f"{self.name}: reference(robot, trajectory) must return a "
-                    f"Controller on the same robot, got {self.reference!r}"
-                )
+            kw: dict[str, Any] = {
+                "gains": self.gains,
+                "model": model,
+                "coordinates": coordinates,
+                "control_dt": control_dt,
+            }
+            reference = functools.partial(NullSpaceController, **kw)
+            if base_reference is None:
+                base_reference = functools.partial(NullSpaceController, vibration="none", **kw)
+        self.reference: Controller = self._build(reference, "reference")
+        self.base: Controller | None = None
+        if anti_windup and base_reference is not None:
+            self.base = self._build(base_reference, "base_reference")
         self.terms = TermEvaluator(robot, model, coordinates)
         self.w_t, self.w_s, self.w_v, self.w_n = (
             task_weight,
@@ -260,7 +349,17 @@ class TorqueLimitedController(Controller):
         self._hi = np.concatenate([self.tau_max, [0.0], np.full(n_t, _INF)])
         self.eps_abs, self.max_iter = eps_abs, int(max_iter)
         self._qp: proxsuite.proxqp.dense.QP | None = None
+        self._qp2: proxsuite.proxqp.dense.QP | None = None
         self.solve_time = 0.0  # [s], QP update + solve only
+
+    def _build(self, factory: ReferenceFactory, what: str) -> Controller:
+        ctrl = factory(self.robot, self.clock)
+        if not isinstance(ctrl, Controller) or ctrl.robot is not self.robot:
+            raise ControllerError(
+                f"{self.name}: {what}(robot, trajectory) must return a "
+                f"Controller on the same robot, got {ctrl!r}"
+            )
+        return ctrl
 
     def __repr__(self) -> str:
         return (
@@ -273,12 +372,14 @@ class TorqueLimitedController(Controller):
         super().reset()
         self.clock.reset()
         self.reference.reset()
+        if self.base is not None:
+            self.base.reset()
         self.terms.reset()
-        self._qp = None
+        self._qp = self._qp2 = None
         self.solve_time = 0.0
 
-    def _new_qp(self) -> proxsuite.proxqp.dense.QP:
-        qp = proxsuite.proxqp.dense.QP(self._nz, self.robot.n_t, 0, True)
+    def _new_qp(self, n: int, n_eq: int, n_in: int = 0) -> proxsuite.proxqp.dense.QP:
+        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in, True)
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.max_iter
@@ -291,6 +392,14 @@ class TorqueLimitedController(Controller):
         clk = self.clock
         clk.advance(t)
         tau_ref, ref_diag = self.reference.compute(t, q, v)
+        alpha, tau_left = 1.0, None
+        if self.base is not None:
+            tau_0 = self.base.compute(t, q, v)[0]
+            tau_v = tau_ref - tau_0
+            alpha = vibration_scale(tau_0, tau_v, self.tau_min, self.tau_max)
+            if alpha < 1.0:
+                tau_ref = tau_0 + alpha * tau_v
+                tau_left = (1.0 - alpha) * tau_v
         T = self.terms(q, v)
         theta, chi, G_phi, _ = T.torque_maps()
         n_r, n_t = self.robot.n_r, self.robot.n_t
@@ -317,13 +426,12 @@ class TorqueLimitedController(Controller):
             self._hi[n_r] = min((1.0 - clk.rate) / self.dt, self.s_dd_max)
         t0 = time.perf_counter()
         if self._qp is None:
-            self._qp = self._new_qp()
+            self._qp = self._new_qp(self._nz, n_t)
             self._qp.init(H, g, self._A, b, None, None, None, self._lo, self._hi)
         else:
             self._qp.update(H=H, g=g, A=self._A, b=b, l_box=self._lo, u_box=self._hi)
         self._qp.solve()
         dt = time.perf_counter() - t0
-        self.solve_time += dt
         res = self._qp.results
         z = res.x
         if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(
@@ -338,6 +446,13 @@ class TorqueLimitedController(Controller):
                 self._qp = None
         tau = np.clip(z[:n_r], self.tau_min, self.tau_max)
         clk.accel = float(np.clip(z[n_r], self._lo[n_r], self._hi[n_r]))
+        beta = 1.0
+        if tau_left is not None:
+            t0 = time.perf_counter()
+            delta, beta = self._leftover(t, tau, tau_left, theta, Gv, Mi)
+            dt += time.perf_counter() - t0
+            tau = np.clip(tau + delta, self.tau_min, self.tau_max)
+        self.solve_time += dt
         tol = 1e-9 * (1.0 + np.abs(self.tau_max))
         active = int(np.count_nonzero((tau <= self.tau_min + tol) | (tau >= self.tau_max - tol)))
         extra = {
@@ -348,6 +463,8 @@ class TorqueLimitedController(Controller):
             "active_bounds": float(active),
             "path_lag": clk.lag,
             "path_rate": clk.rate,
+            "vibration_scale": alpha,
+            "vibration_leftover": beta,
         }
         return tau, Diagnostics(
             ref_diag.tau_eps,
@@ -357,3 +474,48 @@ class TorqueLimitedController(Controller):
             ref_diag.null_velocity,
             extra,
         )
+
+    def _leftover(
+        self, t: float, tau_1: Array, tau_l: Array, theta: Array, G_v: Array, Mi: Array
+    ) -> tuple[Array, float]:
+        """``(delta, beta)`` of the leftover step (module docstring), ``delta = 0`` if unsolved.
+
+        Solved on ``delta = U c``, ``U`` a basis of ``null(theta)`` (the task rows hold by
+        construction), with the modal rows reduced to the directions of ``G_v U`` above
+        1e-6 of its largest singular value (the others are round-off: ``G_v U`` has rank 1
+        on the paper arm, and dependent equality rows stall ProxQP).
+        """
+        n_r = self.robot.n_r
+        if np.linalg.norm(tau_l) <= 1e-12 * (1.0 + np.linalg.norm(tau_1)):
+            return np.zeros(n_r), 1.0
+        U = null_basis(theta)
+        k = U.shape[1]
+        Ug, sg, Vgt = np.linalg.svd(G_v @ U, full_matrices=False)
+        r = int(np.count_nonzero(sg > 1e-6 * sg[0])) if sg.size and sg[0] > 0.0 else 0
+        A = np.zeros((r, k + 1))  # [W, -w] beta: W c = beta w, rows scaled by 1/s_0
+        if r:
+            A[:, :k] = (sg[:r, None] * Vgt[:r]) / sg[0]
+            A[:, k] = -(Ug[:, :r].T @ (G_v @ tau_l)) / sg[0]
+        C = np.hstack([U, np.zeros((n_r, 1))])  # delta = C [c; beta]
+        L = np.hstack([U, -tau_l[:, None]])  # delta - beta tau_l
+        H = (_EPS_JOINT / float(tau_l @ Mi @ tau_l)) * (L.T @ Mi @ L)
+        H[k, k] += 1.0
+        g = np.zeros(k + 1)
+        g[k] = -1.0
+        lo = np.minimum(self.tau_min - tau_1, 0.0)
+        hi = np.maximum(self.tau_max - tau_1, 0.0)
+        y_lo = np.append(np.full(k, -_INF), 0.0)
+        y_hi = np.append(np.full(k, _INF), 1.0)
+        b = np.zeros(r)
+        if self._qp2 is None or self._qp2.model.n_eq != r:
+            self._qp2 = self._new_qp(k + 1, r, n_r)
+            self._qp2.init(H, g, A, b, C, lo, hi, y_lo, y_hi)
+        else:
+            self._qp2.update(H=H, g=g, A=A, b=b, C=C, l=lo, u=hi, l_box=y_lo, u_box=y_hi)
+        self._qp2.solve()
+        y = self._qp2.results.x
+        if not np.all(np.isfinite(y)):
+            self.warn_once("qp2", f"leftover step not solved at t = {t:.4g} s; skipped")
+            self._qp2 = None
+            return np.zeros(n_r), 0.0
+        return np.clip(U @ y[:k], lo, hi), float(np.clip(y[k], 0.0, 1.0))

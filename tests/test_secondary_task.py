@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.paper import PaperController, PostureTask
+from controllers.beyond import SECONDARY_LIMITS, _secondary
+from controllers.closed_loop import run_closed_loop
+from controllers.linalg import null_basis, spd_solve
+from controllers.paper import _ETA_SECONDARY, PaperController, PostureTask
 from controllers.reproduction import PAPER_Q0_DEG, manoeuvres
 from controllers.terms import TermEvaluator
 from flexpin.exceptions import ControllerError
@@ -42,12 +45,36 @@ def test_task_null_space_keeps_task_and_vibration(paper_robot, seed):
     assert np.linalg.norm(dtau) > 1e-3  # the secondary task acts...
     scale = np.linalg.norm(theta) * np.linalg.norm(dtau)
     np.testing.assert_allclose(theta @ dtau, 0.0, rtol=0, atol=1e-9 * scale)  # ...not on x_dd
-    np.testing.assert_allclose(
-        G_phi @ dtau, 0.0, rtol=0, atol=1e-8 * np.linalg.norm(G_phi) * np.linalg.norm(dtau)
-    )
+    # the damped modal penalty leaves a modal effect of order eta^2 of the unfiltered one
+    U = null_basis(theta)
+    MiU = spd_solve(T.M_eff, U)
+    f = np.trace(T.M_eff) / 5 * PostureTask(Q0 + 0.3, stiffness=25.0, damping=2.0)(T)
+    unfiltered = U @ np.linalg.solve(U.T @ MiU, MiU.T @ f)
+    leak = np.linalg.norm(G_phi @ dtau) / np.linalg.norm(G_phi @ unfiltered)
+    assert leak < 10 * _ETA_SECONDARY**2
     np.testing.assert_allclose(d_w.residual, d_o.residual, rtol=1e-12, atol=0)  # eq. (23) optimum
     np.testing.assert_allclose(d_w.tau_eps, d_o.tau_eps, rtol=1e-12, atol=1e-15)
-    assert d_w.extra["secondary_dim"] in (1.0, 2.0)  # n_r - n_t - rank(A_0) on the paper arm
+    assert d_w.extra["secondary_dim"] == 2.0  # n_r - n_t - rank(A_0) = 3 - 1 on the paper arm
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_force_on_one_joint_never_moves_it_backwards(paper_robot, seed):
+    # the joint-limit push on joint j alone: its realised acceleration has the push's sign
+    # (the old torque-space least squares U U^T M qdd_2 reversed it for joints 3 and 4 here)
+    rng = np.random.default_rng(seed)
+    j = int(rng.integers(5))
+    lower, upper = Q0 - 1.0, Q0 + 1.0
+    q_r = Q0 + 0.2 * rng.standard_normal(5)
+    q_r[j] = lower[j] + 0.05  # inside the 0.2 rad margin: pushed up
+    q = np.concatenate([q_r, np.zeros(2)])
+    traj = manoeuvres(paper_robot, Q0)["bang-bang"]
+    task = PostureTask(Q0, stiffness=0.0, lower=lower, upper=upper)
+    T = TermEvaluator(paper_robot, "decoupled", "equivalent-rigid")(q, np.zeros(7))
+    assert np.count_nonzero(task(T)) == 1  # only joint j is pushed
+    with_ = PaperController(paper_robot, traj, secondary=task, secondary_space="task-null", **KW)
+    without = PaperController(paper_robot, traj, **KW)
+    dtau = with_.compute(0.5, q, np.zeros(7))[0] - without.compute(0.5, q, np.zeros(7))[0]
+    assert np.linalg.solve(T.M_eff, dtau)[j] > 0.0
 
 
 def test_paper_space_has_no_freedom_on_the_paper_arm(paper_robot):
@@ -86,3 +113,23 @@ def test_bad_secondary_input(paper_robot):
         PostureTask(Q0, lower=Q0 - 1)
     with pytest.raises(ControllerError, match="stiffness must be >= 0"):
         PostureTask(Q0, stiffness=-1.0)
+
+
+@pytest.fixture(scope="module")
+def posture_run(paper_robot):
+    traj = manoeuvres(paper_robot, Q0)["bang-bang"]
+    ctrl = _secondary(True, SECONDARY_LIMITS)(paper_robot, traj, Q0)
+    return run_closed_loop(paper_robot, ctrl, Q0, 6.0)
+
+
+def test_posture_and_limits_on_the_paper_manoeuvre(posture_run):
+    # eq. (27) bang-bang, full coupled plant; without the posture task ("self-motion
+    # damping only" row): 0.1395 mm, 32.8 N m, ||q_final - q0|| = 128 deg
+    res = posture_run
+    assert np.abs(res.tip_deflection[res.t <= 5.0]).max() < 0.1395e-3  # [m] not worse
+    assert np.abs(res.tau).max() < 35.0  # [N m] the task's own peak (joint 1) is 32.8
+    drift = np.rad2deg(np.linalg.norm(res.q_r[-1] - Q0))
+    # floor: 64 deg at the final end-effector position; ~70 deg with link 5's final angle
+    assert drift < 80.0
+    excursion = np.rad2deg(np.abs(res.q_r - Q0).max())
+    assert excursion <= np.rad2deg(SECONDARY_LIMITS)  # the limits hold (minimax: 37.7 deg)
