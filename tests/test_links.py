@@ -20,8 +20,9 @@ def test_paper_arm_links(paper_urdf: Path) -> None:
     assert links["link3"].taggable and not links["ee"].taggable and not links["base_link"].taggable
 
 
-def test_links_cli_json_and_unsafe(paper_urdf: Path, tmp_path: Path,
-                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_links_cli_json_and_unsafe(
+    paper_urdf: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["links", str(paper_urdf), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [d["name"] for d in out][:2] == ["base_link", "link1"]
