@@ -25,30 +25,56 @@ def _plt():  # type: ignore[no-untyped-def]
     return plt
 
 
-def fig_deflection(rows: Sequence[Row], results: dict[tuple[str, str], Result], path: Path) -> None:
-    """Fig. 3: tip deflection vs time, every controller, one panel per manoeuvre."""
+def fig_deflection(
+    rows: Sequence[Row],
+    results: dict[tuple[str, str], Result],
+    path: Path,
+    names: Sequence[str] | None = None,
+) -> None:
+    """Fig. 3: tip deflection vs time, one panel per manoeuvre.
+
+    Args:
+        rows: Table rows.
+        results: Runs by ``(controller, manoeuvre)``.
+        path: PNG to write.
+        names: Controllers to draw (default: every one that stayed below 1 mm); the
+            diverged ones are listed in the panel title instead.
+    """
     plt = _plt()
     mans = sorted({r.manoeuvre for r in rows}, key=lambda m: m != "bang-bang")
-    fig, axes = plt.subplots(len(mans), 1, figsize=(10, 4.2 * len(mans)), sharex=True)
+    fig, axes = plt.subplots(len(mans), 1, figsize=(10, 4.4 * len(mans)), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, man in zip(axes, mans, strict=True):
-        stable = [r for r in rows if r.manoeuvre == man and r.diverged_at is None]
-        lim = max((r.peak_deflection_m or 0.0) for r in stable) * 1e3 * 1.15 if stable else 1.0
-        for r in rows:
-            if r.manoeuvre != man:
-                continue
+        mine = [r for r in rows if r.manoeuvre == man]
+        diverged = [
+            f"{r.controller} ({r.diverged_at:.2f} s)" for r in mine if r.diverged_at is not None
+        ]
+        shown = [
+            r
+            for r in mine
+            if r.diverged_at is None
+            and (r.peak_deflection_m or 1.0) < 1e-3
+            and (names is None or r.controller in names)
+        ]
+        for r in shown:
             res = results[(r.controller, man)]
-            label = r.controller + (
-                "" if r.diverged_at is None else f" (diverged at {r.diverged_at:.2f} s)"
+            top = "planned" in r.controller  # the recommended law, drawn on top
+            ax.plot(
+                res.t,
+                1e3 * res.tip_deflection[:, 0],
+                lw=1.8 if top else 0.8,
+                alpha=1.0 if top else 0.75,
+                zorder=10 if top else 2,
+                label=f"{r.controller} (peak {1e3 * (r.peak_deflection_m or 0):.3f} mm)",
             )
-            style = "-" if r.diverged_at is None else ":"
-            ax.plot(res.t, 1e3 * res.tip_deflection[:, 0], style, lw=1.0, label=label)
-        ax.set_ylim(-lim, lim)
         ax.set_ylabel("tip deflection [mm]")
-        ax.set_title(f"End-effector deformation, {man} manoeuvre (diverged runs dotted, clipped)")
+        title = f"End-effector deformation, {man} manoeuvre"
+        if diverged:
+            title += "\ndiverged (not drawn): " + "; ".join(diverged)
+        ax.set_title(title, fontsize=8)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("t [s]")
-    axes[0].legend(fontsize=6, ncol=2, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -119,11 +145,12 @@ def write_figures(
     out_dir: Path,
     torque_cases: Sequence[str],
     configuration_cases: Sequence[str],
+    deflection_cases: Sequence[str] | None = None,
 ) -> list[Path]:
     """Write fig3–fig6 PNGs to ``out_dir``; returns their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "fig3_deflection.png"]
-    fig_deflection(rows, results, paths[0])
+    fig_deflection(rows, results, paths[0], deflection_cases)
     for k, name in enumerate(torque_cases):
         res = results.get((name, "bang-bang"))
         if res is not None:

@@ -131,7 +131,7 @@ def plan_beam_orientation(
     reach_fraction: float = 0.85,
     max_jerk: float | None = 50.0,
     smoothing: float = 1e-4,
-    iterations: int = 3,
+    iterations: int = 6,
     relaxation: float = 0.7,
 ) -> OrientationPlan:
     """Plan theta(t) of the robot's (single, terminal) beam for ``trajectory``.
