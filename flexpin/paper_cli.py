@@ -17,6 +17,15 @@ __all__ = ["add_parser", "run"]
 RECOMMENDED = "planned orientation + modal damping"
 TORQUE_CASES = ("paper case 1, equivalent-rigid", RECOMMENDED)
 CONFIGURATION_CASES = ("paper case 1, equivalent-rigid", RECOMMENDED)
+#: Fig. 3 draws these (the stable, sub-millimetre rows of the paper's part of the table).
+DEFLECTION_CASES = (
+    "paper case 1, equivalent-rigid",
+    "paper case 2 (damping), equivalent-rigid",
+    "computed torque, equivalent-rigid",
+    "computed torque + ZVD shaping",
+    "full null space, modal damping",
+    RECOMMENDED,
+)
 #: The animation compares these two (no vibration control, vibration control).
 ANIMATION_CASES = ("computed torque, equivalent-rigid", RECOMMENDED)
 
@@ -84,7 +93,9 @@ def run(a: argparse.Namespace) -> int:
     if not a.no_figures:
         from controllers.figures import write_figures
 
-        write_figures(robot, rows, results, out, TORQUE_CASES, CONFIGURATION_CASES)
+        write_figures(
+            robot, rows, results, out, TORQUE_CASES, CONFIGURATION_CASES, DEFLECTION_CASES
+        )
     if not a.no_animation:
         runs = [
             (n, results[(n, "bang-bang")]) for n in ANIMATION_CASES if (n, "bang-bang") in results
