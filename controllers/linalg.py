@@ -15,11 +15,8 @@ from scipy.linalg import lapack
 __all__ = [
     "RANK_RTOL",
     "damped_lstsq",
-    "dynamic_null_projector",
     "lstsq_rank",
     "null_basis",
-    "right_inverse",
-    "self_motion_damping",
     "solve",
     "spd_solve",
 ]
@@ -101,36 +98,3 @@ def null_basis(A: Array, rank: int | None = None, rtol: float = RANK_RTOL) -> Ar
     if rank is None:
         rank = int(np.count_nonzero(s > rtol * s[0])) if s.size and s[0] > 0 else 0
     return Vt[rank:].T.copy()
-
-
-def right_inverse(A: Array) -> Array:
-    r"""Minimum-norm right inverse :math:`A^T (A A^T)^{-1}` of a full-row-rank ``A``, ``(k, p)``."""
-    return spd_solve(A @ A.T, A).T
-
-
-def dynamic_null_projector(J: Array, M: Array) -> tuple[Array, Array]:
-    r"""Dynamically consistent null-space projector of ``J`` for inertia ``M``.
-
-    :math:`\bar J = M^{-1}J^T(JM^{-1}J^T)^{-1}`, :math:`N = I - \bar J J`. Torques
-    :math:`N^T\tau_0` produce no task acceleration (:math:`J M^{-1} N^T = 0`).
-
-    Args:
-        J: ``(n_t, n)`` task Jacobian.
-        M: ``(n, n)`` inertia.
-
-    Returns:
-        ``(N, Jbar)``: ``(n, n)`` and ``(n, n_t)``.
-    """
-    MiJT = spd_solve(M, J.T)
-    Jbar = spd_solve(J @ MiJT, MiJT.T).T
-    return np.eye(M.shape[0]) - Jbar @ J, Jbar
-
-
-def self_motion_damping(J: Array, M: Array, v: Array, gain: float) -> Array:
-    r"""Torque :math:`-k\,N^T M N \dot q` that damps the self-motion at rate ``gain`` [1/s].
-
-    It lies in the dynamically consistent null space of ``J`` (no task
-    acceleration) and gives :math:`\frac{d}{dt}(N\dot q) \approx -k\,N\dot q`.
-    """
-    N, _ = dynamic_null_projector(J, M)
-    return -gain * (N.T @ (M @ (N @ v)))

@@ -9,7 +9,6 @@ the section. A massless ``ee`` link sits at the tip of the last link.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 from flexpin._validate import positive
@@ -135,10 +134,3 @@ def write_planar_chain(chain: PlanarChain, path: str) -> None:
     """Write :func:`planar_chain_urdf` of ``chain`` to ``path``."""
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(planar_chain_urdf(chain))
-
-
-def chain_from_lists(
-    name: str, lengths: Sequence[float], areas: Sequence[float], densities: Sequence[float]
-) -> PlanarChain:
-    """Build a :class:`PlanarChain` from plain sequences."""
-    return PlanarChain(name, tuple(lengths), tuple(areas), tuple(densities))
