@@ -193,6 +193,14 @@ class TermEvaluator:
         if robot.n_f and self.constant_basis:
             self.basis.update(np.array(robot.M_ff_beam))
         self.basis_period = max(1, int(basis_period))
+        # gravity loads the modes unless it is normal to every bending plane (a horizontal
+        # planar arm): then skip its evaluation in the hot path
+        rng = np.random.default_rng(0)
+        self._gravity_on_modes = bool(robot.n_f) and any(
+            np.abs(robot.gravity(robot.theta(rng.uniform(-3, 3, robot.n_r)))[robot.n_r :]).max()
+            > 1e-12
+            for _ in range(4)
+        )
         self._calls = 0
         self._zero = np.zeros(robot.n_r)
 
@@ -244,7 +252,7 @@ class TermEvaluator:
             a = -MmT @ g_f
             phi = self.basis.M_m_inv @ q[r:]
             phid = self.basis.M_m_inv @ v[r:]
-            a_g = -MmT @ robot.gravity(q)[r:]
+            a_g = -MmT @ robot.gravity(q)[r:] if self._gravity_on_modes else np.zeros(nf)
         else:
             G, a = np.zeros((0, r)), np.zeros(0)
             phi = phid = a_g = np.zeros(0)
