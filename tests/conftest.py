@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 import pinocchio as pin
 import pytest
@@ -97,3 +99,28 @@ def two_plane_robot(
     from dataclasses import replace
 
     return make_robot(replace(steel_link3_beam, planes=2), replace(paper_beam, planes=2))
+
+
+def load_example(name: str) -> ModuleType:
+    """Import ``examples/<name>.py`` as a module (examples are scripts, not a package)."""
+    spec = importlib.util.spec_from_file_location(
+        f"example_{name}", REPO_ROOT / "examples" / f"{name}.py"
+    )
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses in the example need their module registered
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="session")
+def example() -> Callable[[str], ModuleType]:
+    """Factory: ``example("paper_5r")`` imports that example (cached per name)."""
+    cache: dict[str, ModuleType] = {}
+
+    def get(name: str) -> ModuleType:
+        if name not in cache:
+            cache[name] = load_example(name)
+        return cache[name]
+
+    return get

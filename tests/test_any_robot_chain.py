@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -20,14 +19,8 @@ Q0 = np.deg2rad([20.0, -15.0, 10.0, -10.0, 15.0, -20.0, 10.0, -10.0, 15.0, 10.0]
 
 
 @pytest.fixture(scope="module")
-def example(repo_root: Path) -> ModuleType:
-    path = repo_root / "examples" / "hyper_redundant.py"
-    spec = importlib.util.spec_from_file_location("hyper_redundant_example", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+def example(example: Callable[[str], ModuleType]) -> ModuleType:  # type: ignore[no-redef]
+    return example("hyper_redundant")
 
 
 @pytest.fixture(scope="module")

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 import warnings
-from pathlib import Path
+from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
@@ -16,26 +14,15 @@ from controllers import PaperController, TermEvaluator, paper_bang_bang
 from flexpin import FlexibleRobot
 from flexpin.exceptions import FlexpinWarning
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-
-def _load(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(f"{name}_example_ctrl", EXAMPLES / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+@pytest.fixture(scope="module")
+def panda_example(example: Callable[[str], ModuleType]) -> ModuleType:
+    return example("panda_vibration")
 
 
 @pytest.fixture(scope="module")
-def panda_example() -> ModuleType:
-    return _load("panda_vibration")
-
-
-@pytest.fixture(scope="module")
-def hyper_example() -> ModuleType:
-    return _load("hyper_redundant")
+def hyper_example(example: Callable[[str], ModuleType]) -> ModuleType:
+    return example("hyper_redundant")
 
 
 @pytest.fixture(scope="module")
