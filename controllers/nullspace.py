@@ -23,12 +23,18 @@ modes obey :math:`\ddot\phi = G\ddot q_r + a`, so with :math:`A = GP`:
 * ``vibration="none"``.
 
 Torques from the model's inverse dynamics :math:`\tau = M_{eff}\ddot q_r + b_r`.
+
+With ``vibration="modal"`` or ``"none"`` and an extra task that is linear in the joints
+(:class:`~controllers.planner.OrientationTask`), a step runs in C++ when the extension
+``flexpin._native`` is built (``backend="auto"``, see :mod:`flexpin.native`); the
+Python code below is its reference and fallback, and the two agree to round-off.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +44,7 @@ from controllers.linalg import spd_solve
 from controllers.paper import VibrationSettings, _check_nonneg
 from controllers.terms import TermEvaluator, Terms
 from controllers.trajectory import TaskTrajectory
+from flexpin import native
 from flexpin._validate import vector
 from flexpin.exceptions import ControllerError
 from flexpin.robot import FlexibleRobot
@@ -46,7 +53,22 @@ __all__ = ["NullSpaceController", "modal_damping"]
 
 Array = NDArray[np.float64]
 _VIBRATION = ("modal", "damping", "paper", "none")
+_BACKENDS = ("auto", "python", "native")
 _EMPTY = np.zeros(0)
+
+
+def _reference(mod: Any, tables: dict[str, Any] | None) -> Any:
+    """A ``_native.Reference`` from a ``native_reference()`` dict (empty if ``None``)."""
+    ref = mod.Reference()
+    for key, val in (tables or {}).items():
+        setattr(
+            ref,
+            key,
+            np.atleast_1d(np.asarray(val, dtype=float))
+            if key in "breaks X V A x0".split()
+            else val,
+        )
+    return ref
 
 
 def modal_damping(A: Array, phid: Array, sigma: Array) -> Array:
@@ -99,6 +121,12 @@ class NullSpaceController(Controller):
             planned orientation of the flexible link; the vibration term still acts in
             the null space of the end-effector task alone.
         name: Label for tables.
+        backend: ``"auto"`` (C++ step when :mod:`flexpin.native` supports this
+            configuration, else Python), ``"python"``, or ``"native"`` (an error if
+            it cannot be used).
+
+    Attributes:
+        backend: The backend in use, ``"native"`` or ``"python"``.
     """
 
     def __init__(
@@ -121,6 +149,7 @@ class NullSpaceController(Controller):
         predict: bool = True,
         extra_task: Callable[[float, Terms], tuple[Array, Array]] | None = None,
         name: str | None = None,
+        backend: str = "auto",
     ) -> None:
         self.name = name or f"null space ({vibration})"
         self.extra_task = extra_task
@@ -155,6 +184,81 @@ class NullSpaceController(Controller):
         self.q_ref = self._q_ref0
         self._lambda: float | None = None
         self._eye = np.eye(robot.n_r)
+        if backend not in _BACKENDS:
+            raise ControllerError(
+                f"{self.name}: backend must be one of {_BACKENDS}, got {backend!r}"
+            )
+        self._kernel: Any = None
+        self._refs_native = False
+        self._basis_synced = False
+        why = self._native_kernel()
+        if backend == "native" and why:
+            raise ControllerError(f"{self.name}: the native backend cannot be used: {why}")
+        if backend == "python":
+            self._kernel = None
+        if self._kernel is not None and self.q_ref is not None:
+            self._kernel.set_q_ref(self.q_ref)  # type: ignore[attr-defined]
+        self.backend = "python" if self._kernel is None else "native"
+        self._no_rows = np.zeros(0)
+
+    def _native_kernel(self) -> str:
+        """Build the C++ step if this configuration has one; the reason if not."""
+        mod = native.module()
+        if mod is None:
+            return native.status()
+        if self.vibration not in ("modal", "none"):
+            return f"vibration={self.vibration!r} has no native step"
+        rows = getattr(self.extra_task, "linear_rows", None)
+        if self.extra_task is not None and rows is None:
+            return "the extra task is not linear in the joints (no linear_rows())"
+        ev, robot = self.terms, self.robot
+        try:
+            aug = native.model_table(robot.model)
+            rigid = native.model_table(ev.rigid, robot.end_effector)
+        except native.NativeUnsupported as e:
+            return str(e)
+        o = mod.KernelOptions()
+        o.equivalent_rigid = ev.coordinates == "equivalent-rigid"
+        o.exact = ev.model_kind == "exact"
+        o.inertia_weight = self.weight == "inertia"
+        o.modal = self.vibration == "modal"
+        o.predict = self.vib.predict
+        o.constant_basis = ev.constant_basis
+        o.gravity_on_modes = ev._gravity_on_modes
+        o.basis_period = ev.basis_period
+        o.delay = 0.5 * self.vib.control_dt
+        o.omega_max = float(self.vib.omega_max)
+        o.sigma_max = float(self.sigma_max)
+        o.k_N, o.k_P = float(self.k_N), float(self.k_P)
+        o.xi_d, o.K_p, o.K_d = self.vib.xi_d, self._Kp, self._Kd
+        o.axes = list(ev.axes)
+        if rows is not None:
+            J_e, q0_e, k_p_e, k_d_e = rows()
+            o.J_e, o.q0_e, o.k_p_e, o.k_d_e = J_e, q0_e, k_p_e, k_d_e
+        M_ff0 = np.asarray(robot.M_ff_beam if robot.n_f else np.zeros((0, 0)), dtype=float)
+        self._kernel = mod.NullSpaceKernel(
+            aug,
+            np.asarray(robot.S, dtype=float),
+            robot._k_diag,
+            robot._d_diag,
+            robot.n_r,
+            rigid,
+            o,
+            M_ff0,
+        )
+        # references the kernel can evaluate itself: one call per step
+        task_ref = self.trajectory.native_reference()
+        extra_ref = (
+            None
+            if self.extra_task is None
+            else getattr(self.extra_task, "native_reference", lambda: None)()
+        )
+        self._refs_native = task_ref is not None and (
+            self.extra_task is None or extra_ref is not None
+        )
+        if self._refs_native:
+            self._kernel.set_references(_reference(mod, task_ref), _reference(mod, extra_ref))
+        return ""
 
     def reset(self) -> None:
         """Clear logs, the DLS scale and the default posture."""
@@ -162,9 +266,41 @@ class NullSpaceController(Controller):
         self._lambda = None
         self.q_ref = self._q_ref0
         self.terms.reset()
+        if self._kernel is not None:
+            self._kernel.reset()  # type: ignore[attr-defined]
+            if self.q_ref is not None:
+                self._kernel.set_q_ref(self.q_ref)  # type: ignore[attr-defined]
+
+    def _compute_native(self, t: float, q: Array, v: Array) -> tuple[Array, Diagnostics]:
+        k: Any = self._kernel
+        try:
+            if self._refs_native:
+                tau, vn, q_ref, updated = k.step_at(t, q, v)
+            else:
+                x_d, xd_d, xdd_d = self.trajectory(t)
+                c_e = self._no_rows if self.extra_task is None else self.extra_task.feedforward(t)  # type: ignore[attr-defined]
+                tau, vn, q_ref, updated = k.step(q, v, x_d, xd_d, xdd_d, c_e)
+        except RuntimeError as e:  # a factorisation failed: as the Python path reports it
+            raise np.linalg.LinAlgError(str(e)) from None
+        if self.q_ref is None:
+            self.q_ref = q_ref
+        if updated or not self._basis_synced:  # keep terms.basis the one in use
+            self._sync_basis()
+        return tau, Diagnostics(_EMPTY, float("nan"), -1, float("nan"), vn)
+
+    def _sync_basis(self) -> None:
+        """Copy the native step's modal basis into ``self.terms.basis`` (introspection)."""
+        d = self._kernel.basis()  # type: ignore[attr-defined]
+        b = self.terms.basis
+        b.M_m, b.M_m_inv, b.omega, b.K_phi = d["M_m"], d["M_m_inv"], d["omega"], d["K_phi"]
+        b.D_phi = np.einsum("ij,ij->j", b.M_m, self.robot.D_f @ b.M_m)
+        b._version += 1
+        self._basis_synced = True
 
     def compute(self, t: float, q: Array, v: Array) -> tuple[Array, Diagnostics]:
         """See :class:`~controllers.base.Controller`."""
+        if self._kernel is not None:
+            return self._compute_native(t, q, v)
         T = self.terms(q, v)
         if self.q_ref is None:
             self.q_ref = T.q_r.copy()

@@ -78,6 +78,17 @@ class OrientationPlan:
         object.__setattr__(self, "_v", v)
         object.__setattr__(self, "_th", th)
 
+    def native_reference(self) -> dict[str, Any]:
+        """Kind 1 of the native references (:mod:`flexpin.native`): the grid tables."""
+        return {
+            "kind": 1,
+            "h": float(getattr(self, "_h")),  # noqa: B009 (set in __post_init__)
+            "X": np.asarray(getattr(self, "_th"), dtype=np.float64)[:, None],  # noqa: B009
+            "V": np.asarray(getattr(self, "_v"), dtype=np.float64)[:, None],  # noqa: B009
+            "A": np.asarray(self.theta_dd, dtype=np.float64)[:, None],
+            "x0": np.array([self.theta0], dtype=float),
+        }
+
     def __call__(self, t: float) -> tuple[float, float, float]:
         """``(theta, theta_d, theta_dd)`` at time ``t`` [s] (rest after the grid)."""
         h, v, th = self._h, self._v, self._th  # type: ignore[attr-defined]
@@ -370,6 +381,26 @@ class OrientationTask:
         self.plan, self.k_p, self.k_d = plan, float(k_p), float(k_d)
         self.q0 = np.asarray(q0, dtype=float).copy()
         self.row = plan.joint_row[None, :]
+
+    def linear_rows(self) -> tuple[Array, Array, float, float]:
+        r"""``(j (1, n_r), q0 (n_r,), k_p, k_d)``: the task as rows linear in the joints.
+
+        :math:`a_e = c_e(t) - k_d\,j\dot q_r - k_p\,j(q_r - q_0)`, with :math:`c_e` from
+        :meth:`feedforward` (the form the native step of the null-space controller takes).
+        """
+        return self.row.copy(), self.q0.copy(), self.k_p, self.k_d
+
+    def native_reference(self) -> dict[str, Any]:
+        """The plan's tables for the native step (:meth:`OrientationPlan.native_reference`)."""
+        return self.plan.native_reference()
+
+    def feedforward(self, t: float) -> Array:
+        r"""``(1,)`` feed-forward of :meth:`linear_rows` at ``t`` [s].
+
+        :math:`c_e = \ddot\theta_{ref} + k_d\dot\theta_{ref} + k_p(\theta_{ref} - \theta_0)`.
+        """
+        th_ref, thd_ref, thdd_ref = self.plan(t)
+        return np.array([thdd_ref + self.k_d * thd_ref + self.k_p * (th_ref - self.plan.theta0)])
 
     def __call__(self, t: float, T: object) -> tuple[Array, Array]:
         """``(J_e (1, n_r), a_e (1,))`` for the null-space controller."""

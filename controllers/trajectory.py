@@ -14,6 +14,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,6 +47,13 @@ class TaskTrajectory(ABC):
     @abstractmethod
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
         """``(x_d, xd_d, xdd_d)`` at ``t`` [s]: ``(n_t,)`` each [m, m/s, m/s^2]."""
+
+    def native_reference(self) -> dict[str, Any] | None:
+        """Tables from which :mod:`flexpin.native` evaluates this motion in C++, or ``None``.
+
+        ``None`` (the default) keeps the evaluation in Python.
+        """
+        return None
 
     def sample(self, t: ArrayLike) -> tuple[Array, Array, Array]:
         """Vectorised :meth:`__call__`: ``(T, n_t)`` arrays for times ``t`` ``(T,)``."""
@@ -121,6 +129,33 @@ class PiecewiseAcceleration(TaskTrajectory):
         a = self.accels[j]
         return X[j] + (V[j] + (0.5 * d) * a) * d, V[j] + a * d, a.copy()
 
+    def native_reference(self) -> dict[str, Any] | None:
+        """Kind 0 of the native references: breaks, positions, rates and accelerations."""
+        return {
+            "kind": 0,
+            "breaks": self.breaks,
+            "X": self._x,  # type: ignore[attr-defined]
+            "V": self._v,  # type: ignore[attr-defined]
+            "A": self.accels,
+            "x0": self.x0,
+        }
+
+    def sample(self, t: ArrayLike) -> tuple[Array, Array, Array]:
+        """Vectorised :meth:`__call__` (the same arithmetic): ``(T, n_t)`` arrays."""
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        b, X, V = self.breaks, self._x, self._v  # type: ignore[attr-defined]
+        k = b.size - 1
+        j = np.searchsorted(b, ts, side="left") - 1
+        jj = np.clip(j, 0, k - 1)
+        d = (ts - b[jj])[:, None]
+        a = self.accels[jj]
+        x = X[jj] + (V[jj] + (0.5 * d) * a) * d
+        v = V[jj] + a * d
+        before, after = ts <= b[0], j >= k
+        x[before], v[before], a[before] = self.x0, 0.0, 0.0
+        x[after], v[after], a[after] = X[-1], V[-1], 0.0
+        return x, v, a
+
 
 def paper_bang_bang(
     x0: ArrayLike, acceleration: Sequence[float] = PAPER_ACCELERATION, phase: float = 1.5
@@ -164,6 +199,12 @@ class Quintic(TaskTrajectory):
     def t_end(self) -> float:  # type: ignore[override]
         """End of the motion [s]."""
         return float(self.duration)
+
+    def native_reference(self) -> dict[str, Any] | None:
+        """Kind 2 of the native references: start, end and duration."""
+        x0 = np.asarray(self.x0, dtype=float)
+        x1 = np.asarray(self.x1, dtype=float)
+        return {"kind": 2, "X": np.vstack([x0, x1]), "duration": float(self.duration), "x0": x0}
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
         """See :meth:`TaskTrajectory.__call__`."""

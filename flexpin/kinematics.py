@@ -85,6 +85,31 @@ class FrameKinematics:
             return r.data.oMi[jid].act(r0 + W @ q[cols])
         return pin.updateFramePlacement(r.model, r.data, fid).translation.copy()
 
+    def positions(self, Q: Array, frame: str) -> Array:
+        """World positions of ``frame`` along a history ``Q`` ``(T, n)``: ``(T, 3)`` [m].
+
+        One native call for the whole history when :mod:`flexpin.native` is built,
+        else :meth:`position` row by row.
+        """
+        from flexpin.native import plant
+
+        r = self._r
+        fid = self._fid(frame)
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        nat = plant(r)
+        if nat is None:
+            return np.array([self.position(qi, frame) for qi in Q]).reshape(len(Q), 3)
+        if frame in self._beam:
+            jid, cols, r0, W = self._beam[frame]
+            local = r0 + Q[:, cols] @ W.T
+        else:
+            f = r.model.frames[fid]
+            jid = int(f.parentJoint)
+            local = np.broadcast_to(np.asarray(f.placement.translation), (len(Q), 3))
+        X = nat.joint_placements(Q, jid)
+        R = X[:, :9].reshape(-1, 3, 3)
+        return X[:, 9:] + np.einsum("tij,tj->ti", R, local)
+
     def placement(self, q: Array, frame: str) -> pin.SE3:
         """World placement of ``frame``; a beam point keeps its link's orientation."""
         r = self._r

@@ -300,6 +300,18 @@ class FlexibleRobot:
         """World position of ``frame`` (default: end-effector), with deflection, ``(3,)`` [m]."""
         return self.kin.position(q, frame or self.end_effector)
 
+    def frame_positions(self, Q: Array, frame: str | None = None) -> Array:
+        """World positions of ``frame`` (default: end-effector) along a history.
+
+        Args:
+            Q: ``(T, n)`` states theta.
+            frame: Frame name.
+
+        Returns:
+            ``(T, 3)`` positions [m].
+        """
+        return self.kin.positions(Q, frame or self.end_effector)
+
     def frame_jacobian(self, q: Array, frame: str | None = None) -> Array:
         """Position Jacobian d x / d theta of ``frame``, world axes, ``(3, n)``."""
         return self.kin.jacobian(q, frame or self.end_effector)

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from flexpin._validate import positive, vector
 from flexpin.exceptions import SimulationDivergedError, SpecError
 from flexpin.inputs import MotionTable, TorqueTable
+from flexpin.native import plant as plant_native
 from flexpin.result import Result
 from flexpin.robot import FlexibleRobot
 
@@ -70,10 +71,10 @@ def _result(
     robot: FlexibleRobot, t: Array, q: Array, v: Array, tau: Array, meta: dict[str, Any]
 ) -> Result:
     n_r = robot.n_r
-    ee = np.array([robot.frame_position(qi) for qi in q]).reshape(len(t), 3)
+    ee = robot.frame_positions(q).reshape(len(t), 3)
     q0 = q.copy()
     q0[:, n_r:] = 0.0
-    ee_rigid = np.array([robot.frame_position(qi) for qi in q0]).reshape(len(t), 3)
+    ee_rigid = robot.frame_positions(q0).reshape(len(t), 3)
     return Result(
         t=t,
         q_r=q[:, :n_r],
@@ -113,6 +114,45 @@ def _diverged(
         value=float(x[i]),
         result=partial,
     )
+
+
+def _rk4_step(
+    fd: Callable[[Array, Array, Array], Array],
+    fn: TorqueFn,
+    held: bool,
+    tau: Array,
+    t: float,
+    h: float,
+    q: Array,
+    v: Array,
+    r: int,
+    robot: FlexibleRobot,
+    partial: Callable[[], Result],
+) -> tuple[Array, Array, float]:
+    """One classical RK4 step; stage inputs are the held sample or ``tau(t_i, q_i, v_i)``.
+
+    Returns ``(q, v, work)``, the work of the joint torques over the step [J].
+    """
+    u1 = tau
+    try:
+        a1 = fd(q, v, u1)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        u2 = tau if held else _torque(fn(t + 0.5 * h, q2, v2), r)
+        a2 = fd(q2, v2, u2)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        u3 = tau if held else _torque(fn(t + 0.5 * h, q3, v3), r)
+        a3 = fd(q3, v3, u3)
+        q4, v4 = q + h * v3, v + h * a3
+        u4 = tau if held else _torque(fn(t + h, q4, v4), r)
+        a4 = fd(q4, v4, u4)
+    except np.linalg.LinAlgError as e:  # a stage state so wild that M cannot be solved
+        raise _diverged(
+            robot, t, q, v, f"the dynamics could not be solved: {e}", partial()
+        ) from None
+    dw = (h / 6.0) * float(u1 @ v[:r] + 2.0 * (u2 @ v2[:r] + u3 @ v3[:r]) + u4 @ v4[:r])
+    q = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+    v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+    return q, v, dw
 
 
 def simulate(
@@ -204,8 +244,12 @@ def simulate(
             robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], {**base_meta, "diverged": True}
         )
 
+    # held input recorded on control boundaries: whole periods in one native call
+    nat = plant_native(robot) if held and stride % sub == 0 else None
+    base_meta["native"] = nat is not None
     tau = zero
-    for step in range(n_steps + 1):
+    step = 0
+    while True:
         t = step * h
         if not held or step % sub == 0:  # held: the controller's sample for [t, t + T_c)
             try:
@@ -214,49 +258,51 @@ def simulate(
                 raise _diverged(
                     robot, t, q, v, f"the torque input failed: {e}", partial()
                 ) from None
-            if not math.isfinite(float(tau.sum())):
+            if not (math.isfinite(tau @ tau) or np.isfinite(tau).all()):
                 raise _diverged(robot, t, q, v, f"the torque input returned {tau}", partial())
         if step % stride == 0 or step == n_steps:
             T[k_rec], Q[k_rec], V[k_rec], U[k_rec] = t, q, v, tau
             k_rec += 1
         if step == n_steps:
             break
-        # classical RK4; stage inputs are the held sample or tau(t_i, q_i, v_i)
-        u1 = tau
-        try:
-            a1 = fd(q, v, u1)
-            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-            u2 = tau if held else _torque(fn(t + 0.5 * h, q2, v2), r)
-            a2 = fd(q2, v2, u2)
-            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-            u3 = tau if held else _torque(fn(t + 0.5 * h, q3, v3), r)
-            a3 = fd(q3, v3, u3)
-            q4, v4 = q + h * v3, v + h * a3
-            u4 = tau if held else _torque(fn(t + h, q4, v4), r)
-            a4 = fd(q4, v4, u4)
-        except np.linalg.LinAlgError as e:  # a stage state so wild that M cannot be solved
-            raise _diverged(
-                robot, t, q, v, f"the dynamics could not be solved: {e}", partial()
-            ) from None
-        dw = (h / 6.0) * float(u1 @ v[:r] + 2.0 * (u2 @ v2[:r] + u3 @ v3[:r]) + u4 @ v4[:r])
-        q = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
-        v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
-        work += dw
-        work_abs += abs(dw)
-        if not math.isfinite(float(q.sum() + v.sum())):
-            raise _diverged(robot, t + h, q, v, "non-finite state", partial())
-        if step % _ENERGY_EVERY == 0 or step == n_steps - 1:
+        if nat is not None:  # the same RK4 steps in C++ (flexpin.native)
+            k = min(sub, n_steps - step)
+            q, v, dw, dw_abs, done, status = nat.rk4(q, v, tau, h, k)
+            work += dw
+            work_abs += dw_abs
+            if status == 2:
+                raise _diverged(
+                    robot,
+                    (step + done) * h,
+                    q,
+                    v,
+                    "the dynamics could not be solved: mass matrix not positive definite",
+                    partial(),
+                )
+            if status == 1:
+                raise _diverged(robot, (step + done) * h, q, v, "non-finite state", partial())
+            check = (step + k - 1) // _ENERGY_EVERY != (step - 1) // _ENERGY_EVERY
+            step += k
+        else:
+            q, v, dw = _rk4_step(fd, fn, held, tau, t, h, q, v, r, robot, partial)
+            work += dw
+            work_abs += abs(dw)
+            step += 1
+            if not math.isfinite(float(q.sum() + v.sum())):
+                raise _diverged(robot, t + h, q, v, "non-finite state", partial())
+            check = (step - 1) % _ENERGY_EVERY == 0
+        if check or step == n_steps:
             energy = robot.energy(q, v)
             if energy - e0 - work > _ENERGY_RTOL * (abs(e0) + work_abs) + 1e-9:
                 raise _diverged(
                     robot,
-                    t + h,
+                    step * h,
                     q,
                     v,
                     f"energy blow-up: E = {energy:.6g} J > E0 + work = {e0 + work:.6g} J",
                     partial(),
                 )
-        if progress is not None and step % 500 == 0:
+        if progress is not None and step % 500 < (sub if nat is not None else 1):
             progress(step / n_steps)
     if progress is not None:
         progress(1.0)
