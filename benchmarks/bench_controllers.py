@@ -3,15 +3,20 @@
 Usage: OPENBLAS_NUM_THREADS=1 python benchmarks/bench_controllers.py [--quick] [--json]
 
 Each controller is timed on the paper arm at a mid-manoeuvre state (best of 5 repeats of
-N calls); the closed-loop figure is the wall time of the 6 s eq. (27) run at 1 kHz with
-the recommended controller (planning excluded), with flexpin's default plant step and
-with three RK4 steps per control period.
+N calls), with the backend it gets by default (``native`` when the C++ extension
+supports it, see flexpin.native) and, for those, with ``backend="python"`` (the
+reference). The closed-loop figure is the wall time of the 6 s eq. (27) run at 1 kHz with
+the recommended controller (planning excluded; median and best of 3 runs), with
+flexpin's default plant step (9 RK4 steps per control period) and with 3, natively and
+with the pure Python paths (FLEXPIN_NATIVE=0, one run).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import time
 import warnings
 from typing import Any
@@ -22,6 +27,7 @@ import pinocchio as pin
 from controllers import NullSpaceController, PaperController, computed_torque, planned_controller
 from controllers.closed_loop import run_closed_loop
 from controllers.reproduction import PAPER_Q0_DEG, manoeuvres
+from flexpin import native
 from flexpin.bench import time_call
 from flexpin.paths import repository_root
 from flexpin.spec import load_robot
@@ -40,69 +46,113 @@ def main(quick: bool = False) -> dict[str, Any]:
     data = rigid.createData()
     zero = np.zeros(5)
     aba = time_call(lambda: pin.aba(rigid, data, q0, zero, zero), 20 * number)
-    ctrls = {
-        "paper case 1 (decoupled, as written)": PaperController(robot, traj, case=1),
-        "paper case 2 (damping), equivalent-rigid": PaperController(
-            robot,
-            traj,
-            case=2,
-            vibration="damping",
-            coordinates="equivalent-rigid",
-            self_motion_damping=20.0,
-            posture_stiffness=25.0,
-        ),
-        "computed torque, equivalent-rigid": computed_torque(
-            robot, traj, coordinates="equivalent-rigid"
-        ),
-        "full null space, modal damping": NullSpaceController(robot, traj),
-        "planned orientation + modal damping": planned_controller(
-            robot, traj, q0, posture_stiffness=25.0, xi_d=0.4
-        ),
-    }
+
+    def controllers(backend: str) -> dict[str, Any]:
+        nat = {"backend": backend}
+        return {
+            "paper case 1 (decoupled, as written)": PaperController(robot, traj, case=1),
+            "paper case 2 (damping), equivalent-rigid": PaperController(
+                robot,
+                traj,
+                case=2,
+                vibration="damping",
+                coordinates="equivalent-rigid",
+                self_motion_damping=20.0,
+                posture_stiffness=25.0,
+            ),
+            "computed torque, equivalent-rigid": computed_torque(
+                robot, traj, coordinates="equivalent-rigid", **nat
+            ),
+            "full null space, modal damping": NullSpaceController(robot, traj, **nat),
+            "planned orientation + modal damping": planned_controller(
+                robot, traj, q0, posture_stiffness=25.0, xi_d=0.4, **nat
+            ),
+        }
+
     rows = []
+    ctrls = controllers("auto")
+    refs = controllers("python")
     for name, c in ctrls.items():
-        c.compute(1.0, q, v)
-        us = time_call(lambda c=c: c.compute(1.0, q, v), number)
-        rows.append({"controller": name, "us_per_step": us, "ratio_to_aba": us / aba})
+        backend = getattr(c, "backend", "python")
+        pairs = [(backend, c)] + ([("python", refs[name])] if backend == "native" else [])
+        for label, ctrl in pairs:
+            ctrl.compute(1.0, q, v)
+            us = time_call(lambda ctrl=ctrl: ctrl.compute(1.0, q, v), number)
+            rows.append(
+                {"controller": name, "backend": label, "us_per_step": us, "ratio_to_aba": us / aba}
+            )
     rec = ctrls["planned orientation + modal damping"]
     loops = []
-    for label, dt in (("default plant step", None), ("3 RK4 steps per control period", 1e-3 / 3)):
-        t0 = time.perf_counter()
-        res = run_closed_loop(robot, rec, q0, 1.0 if quick else 6.0, dt=dt)
-        wall = time.perf_counter() - t0
+    t_final = 1.0 if quick else 6.0
+    runs = (
+        ("native", "default plant step", None, 3),
+        ("native", "3 RK4 steps per control period", 1e-3 / 3, 3),
+        ("python", "default plant step", None, 1),
+        ("python", "3 RK4 steps per control period", 1e-3 / 3, 1),
+    )
+    for backend, label, dt, repeats in runs:
+        if backend == "native" and not native.available():
+            continue
+        old = os.environ.get("FLEXPIN_NATIVE")
+        if backend == "python":
+            os.environ["FLEXPIN_NATIVE"] = "0"
+        try:
+            ctrl = (
+                rec
+                if backend == "native" or not native.available()
+                else refs["planned orientation + modal damping"]
+            )
+            walls = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                res = run_closed_loop(robot, ctrl, q0, t_final, dt=dt)
+                walls.append(time.perf_counter() - t0)
+        finally:
+            if old is None:
+                os.environ.pop("FLEXPIN_NATIVE", None)
+            else:
+                os.environ["FLEXPIN_NATIVE"] = old
+        sim = float(res.t[-1])
         loops.append(
             {
+                "backend": backend,
                 "plant": label,
                 "dt_s": res.meta["dt_s"],
-                "simulated_s": float(res.t[-1]),
-                "wall_s": wall,
-                "real_time_factor": float(res.t[-1]) / wall,
+                "simulated_s": sim,
+                "wall_s_median": statistics.median(walls),
+                "wall_s_best": min(walls),
+                "real_time_factor_median": sim / statistics.median(walls),
+                "real_time_factor_best": sim / min(walls),
+                "runs": repeats,
                 "peak_deflection_m": res.max_tip_deflection(0, 5),
             }
         )
-    return {"aba_us": aba, "controllers": rows, "closed_loop": loops}
+    return {"native": native.status(), "aba_us": aba, "controllers": rows, "closed_loop": loops}
 
 
 def format_report(r: dict[str, Any]) -> str:
     lines = [
+        f"flexpin.native: {r['native']}",
         f"pin.aba on the rigid 5R: {r['aba_us']:.2f} us",
         "",
-        "| controller | us / step | x pin.aba |",
-        "|---|---|---|",
+        "| controller | backend | us / step | x pin.aba |",
+        "|---|---|---|---|",
     ]
     lines += [
-        f"| {c['controller']} | {c['us_per_step']:.1f} | {c['ratio_to_aba']:.0f} |"
+        f"| {c['controller']} | {c['backend']} | {c['us_per_step']:.1f} | {c['ratio_to_aba']:.0f} |"
         for c in r["controllers"]
     ]
     lines += [
         "",
-        "| closed loop (recommended) | plant dt [s] | simulated [s] | wall [s] | "
-        "x real time | peak defl. [mm] |",
-        "|---|---|---|---|---|---|",
+        "| closed loop (recommended) | backend | plant dt [s] | simulated [s] | wall [s] "
+        "median (best) | x real time median (best) | runs | peak defl. [mm] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     lines += [
-        f"| {x['plant']} | {x['dt_s']:.3g} | {x['simulated_s']:.1f} | {x['wall_s']:.2f} | "
-        f"{x['real_time_factor']:.1f} | {1e3 * x['peak_deflection_m']:.4f} |"
+        f"| {x['plant']} | {x['backend']} | {x['dt_s']:.3g} | {x['simulated_s']:.1f} | "
+        f"{x['wall_s_median']:.2f} ({x['wall_s_best']:.2f}) | "
+        f"{x['real_time_factor_median']:.1f} ({x['real_time_factor_best']:.1f}) | {x['runs']} | "
+        f"{1e3 * x['peak_deflection_m']:.4f} |"
         for x in r["closed_loop"]
     ]
     return "\n".join(lines)

@@ -174,7 +174,9 @@ class NullSpaceController(Controller):
             )
         if vibration != "none" and robot.n_f == 0:
             raise ControllerError(f"{self.name}: vibration control needs flexible links (n_f = 0)")
-        self.terms = TermEvaluator(robot, model, coordinates)
+        self.terms = TermEvaluator(
+            robot, model, coordinates, backend="python" if backend == "python" else "auto"
+        )
         self.vib = VibrationSettings(robot.n_f, xi_d, control_dt, 0.8, predict, self.name)
         self.weight, self.vibration = weight, vibration
         self.sigma_max = 0.15 / control_dt if max_decay_rate is None else float(max_decay_rate)
@@ -290,11 +292,7 @@ class NullSpaceController(Controller):
 
     def _sync_basis(self) -> None:
         """Copy the native step's modal basis into ``self.terms.basis`` (introspection)."""
-        d = self._kernel.basis()  # type: ignore[attr-defined]
-        b = self.terms.basis
-        b.M_m, b.M_m_inv, b.omega, b.K_phi = d["M_m"], d["M_m_inv"], d["omega"], d["K_phi"]
-        b.D_phi = np.einsum("ij,ij->j", b.M_m, self.robot.D_f @ b.M_m)
-        b._version += 1
+        self.terms.sync_basis(self._kernel)
         self._basis_synced = True
 
     def compute(self, t: float, q: Array, v: Array) -> tuple[Array, Diagnostics]:

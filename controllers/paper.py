@@ -259,6 +259,8 @@ class PaperController(Controller):
         secondary_space: ``"paper"`` (eq. 26 as written) or ``"task-null"`` (see the
             module docstring).
         name: Label for tables.
+        backend: ``"auto"`` (the model terms from :mod:`flexpin.native` when built) or
+            ``"python"`` (see :class:`~controllers.terms.TermEvaluator`).
     """
 
     def __init__(
@@ -283,6 +285,7 @@ class PaperController(Controller):
         secondary: Callable[[Terms], Array] | None = None,
         secondary_space: str = "paper",
         name: str | None = None,
+        backend: str = "auto",
     ) -> None:
         self.name = name or f"paper case {case}"
         super().__init__(robot, trajectory, gains)
@@ -325,7 +328,7 @@ class PaperController(Controller):
                 f"got {secondary_space!r}"
             )
         self.secondary, self.secondary_space = secondary, secondary_space
-        self.terms = TermEvaluator(robot, model, coordinates)
+        self.terms = TermEvaluator(robot, model, coordinates, backend=backend)
         self.vib = VibrationSettings(robot.n_f, xi_d, control_dt, 0.8, predict, self.name)
         self.case, self.solver, self.vibration = case, solver, vibration
         self.dls_ratio = dls_damping

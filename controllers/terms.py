@@ -26,6 +26,7 @@ flexural rows of eq. 1), and the paper's torque-level quantities follow:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -33,6 +34,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from controllers.linalg import spd_solve
+from flexpin import native
 from flexpin.exceptions import ControllerError
 from flexpin.robot import FlexibleRobot
 
@@ -88,6 +90,9 @@ class ModalBasis:
     def update(self, M: Array) -> None:
         """Recompute the basis from the modal mass ``M`` ``(n_f, n_f)``."""
         w2, Mm = scipy.linalg.eigh(self.robot.K_f, M)
+        # a deterministic sign: each mode's largest component positive (as flexpin._native)
+        big = Mm[np.argmax(np.abs(Mm), axis=0), np.arange(Mm.shape[1])]
+        Mm = Mm * np.where(big < 0.0, -1.0, 1.0)
         self.M_m = Mm
         self.M_m_inv = Mm.T @ M  # inverse of a mass-normalised basis
         self.K_phi = np.maximum(w2, 0.0)
@@ -163,6 +168,8 @@ class TermEvaluator:
         coordinates: ``"joint"`` or ``"equivalent-rigid"`` (decoupled model only).
         basis_period: Recompute a configuration-dependent modal basis every this
             many calls (the modal mass changes slowly with the configuration).
+        backend: ``"auto"``: one C++ call per evaluation when :mod:`flexpin.native` is
+            built (the Python code below is its reference); ``"python"``: never.
     """
 
     def __init__(
@@ -171,6 +178,7 @@ class TermEvaluator:
         model: str = "decoupled",
         coordinates: str = "joint",
         basis_period: int = 10,
+        backend: str = "auto",
     ) -> None:
         if model not in MODELS:
             raise ControllerError(f"model must be one of {MODELS}, got {model!r}")
@@ -203,10 +211,51 @@ class TermEvaluator:
         )
         self._calls = 0
         self._zero = np.zeros(robot.n_r)
+        if backend not in ("auto", "python"):
+            raise ControllerError(f"backend must be 'auto' or 'python', got {backend!r}")
+        self._kernel: Any = None if backend == "python" else self._native_kernel()
+        self._synced = False
+
+    def _native_kernel(self) -> Any:
+        """The C++ evaluator of these terms, or ``None`` (see :mod:`flexpin.native`)."""
+        mod = native.module()
+        if mod is None:
+            return None
+        robot = self.robot
+        try:
+            aug = native.model_table(robot.model)
+            rigid = native.model_table(self.rigid, robot.end_effector)
+        except native.NativeUnsupported:
+            return None
+        o = mod.KernelOptions()
+        o.equivalent_rigid = self.coordinates == "equivalent-rigid"
+        o.exact = self.model_kind == "exact"
+        o.constant_basis = self.constant_basis
+        o.gravity_on_modes = self._gravity_on_modes
+        o.basis_period = self.basis_period
+        o.axes = list(self.axes)
+        M_ff0 = np.asarray(robot.M_ff_beam if robot.n_f else np.zeros((0, 0)), dtype=float)
+        S = np.asarray(robot.S, dtype=float)
+        return mod.TermKernel(aug, S, robot._k_diag, robot._d_diag, robot.n_r, rigid, o, M_ff0)
+
+    @property
+    def backend(self) -> str:
+        """``"native"`` or ``"python"``: who evaluates the terms."""
+        return "python" if self._kernel is None else "native"
 
     def reset(self) -> None:
         """Force a basis update at the next call."""
         self._calls = 0
+        if self._kernel is not None:
+            self._kernel.reset()
+
+    def sync_basis(self, kernel: Any) -> None:
+        """Copy a C++ evaluator's modal basis into :attr:`basis` (what the step used)."""
+        d = kernel.basis()
+        b = self.basis
+        b.M_m, b.M_m_inv, b.omega, b.K_phi = d["M_m"], d["M_m_inv"], d["omega"], d["K_phi"]
+        b.D_phi = np.einsum("ij,ij->j", b.M_m, self.robot.D_f @ b.M_m)
+        b._version += 1
 
     def kinematics(self, q_r: Array, v_r: Array) -> tuple[Array, Array, Array]:
         """Rigid end-effector ``(x, J, Jdot v)`` in the task axes."""
@@ -220,6 +269,12 @@ class TermEvaluator:
 
     def __call__(self, q: Array, v: Array) -> Terms:
         """The :class:`Terms` at state ``(q, v)`` (full ``(n,)`` vectors)."""
+        if self._kernel is not None:
+            out = self._kernel.terms(q, v)
+            if out[13] or not self._synced:
+                self.sync_basis(self._kernel)
+                self._synced = True
+            return Terms(*out[:13])
         robot = self.robot
         r, nf = robot.n_r, robot.n_f
         M = robot.mass_matrix(q)

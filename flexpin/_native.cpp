@@ -425,10 +425,18 @@ struct KernelOptions {
   double k_p_e = 0.0, k_d_e = 0.0;
 };
 
-class NullSpaceKernel {
+// The controller's model at one state (controllers.terms.Terms).
+struct TermsOut {
+  Vec x, xd, Jdv, b_r, a, phi, phid, q_r, v_r, a_g;
+  Mat J, M_eff, G;
+  bool updated = false;  // the modal basis was recomputed at this call
+};
+
+// controllers.terms.TermEvaluator (+ its ModalBasis) for one model choice.
+class TermsCore {
  public:
-  NullSpaceKernel(const ModelTable& aug, const RefM& S, const RefV& k, const RefV& d,
-                  int n_r, const ModelTable& rigid, const KernelOptions& o, const RefM& M_m0)
+  TermsCore(const ModelTable& aug, const RefM& S, const RefV& k, const RefV& d, int n_r,
+            const ModelTable& rigid, const KernelOptions& o, const RefM& M_m0)
       : c_(aug, S, k, d, n_r),
         rigid_(build_model(rigid, "rigid-equivalent")),
         rdata_(rigid_),
@@ -437,27 +445,182 @@ class NullSpaceKernel {
     n_t_ = static_cast<int>(o_.axes.size());
     if (rigid_.nv != r || rigid.frame_parent < 0)
       throw std::invalid_argument("flexpin._native: rigid model / end-effector frame mismatch");
+    for (int a : o_.axes)
+      if (a < 0 || a > 2) throw std::invalid_argument("flexpin._native: task axes must be 0-2");
     fid_ = rigid_.getFrameId("task_frame");
-    if (o_.xi_d.size() != nf || o_.K_p.size() != n_t_ || o_.K_d.size() != n_t_)
-      throw std::invalid_argument("flexpin._native: gain sizes do not match the robot");
-    if (o_.J_e.rows() > 0 && (o_.J_e.cols() != r || o_.q0_e.size() != r))
-      throw std::invalid_argument("flexpin._native: extra task rows must have n_r columns");
+    if (o_.basis_period < 1) o_.basis_period = 1;
     K_f_ = k.asDiagonal();
     M_m_ = Mat::Identity(nf, nf);
     M_m_inv_ = Mat::Identity(nf, nf);
     omega_ = Vec::Zero(nf);
     K_phi_ = Vec::Zero(nf);
     if (nf && o_.constant_basis) update_basis(M_m0);
+  }
+
+  void reset() { calls_ = 0; }
+
+  // TermEvaluator.__call__. `full`: also h-dependent terms (b_r in joint coordinates,
+  // a = -M_m^T g_f); the modal law in equivalent-rigid coordinates needs neither.
+  void compute(const RefV& q, const RefV& v, bool full, TermsOut& T) {
+    const int r = c_.n_r, nf = c_.n_f, nt = n_t_;
+    check_size(q, c_.n, "q");
+    check_size(v, c_.n, "v");
+    const bool need_h = full || !(o_.equivalent_rigid && nf) || o_.exact;
+    Mat M;
+    Vec h = Vec::Zero(c_.n);
+    c_.mass_and_bias(q, v, M, h, need_h);
+    T.updated = nf && !o_.constant_basis && calls_ % o_.basis_period == 0;
+    ++calls_;
+    const Mat M_rr = M.topLeftCorner(r, r);
+    const Mat M_rf = M.topRightCorner(r, nf);
+    if (o_.equivalent_rigid && nf) {
+      Eigen::LLT<Mat> llt(M_rr);
+      if (llt.info() != Eigen::Success) throw std::runtime_error("M_rr not positive definite");
+      const Mat C = llt.solve(M_rf);
+      T.q_r = q.head(r) + C * q.tail(nf);
+      T.v_r = v.head(r) + C * v.tail(nf);
+      pin::crba(rigid_, rdata_, CRef(T.q_r));
+      symmetrize(rdata_.M);
+      T.M_eff = rdata_.M;
+      T.b_r = pin::nonLinearEffects(rigid_, rdata_, CRef(T.q_r), CRef(T.v_r));
+      if (T.updated) update_basis(M.bottomRightCorner(nf, nf) - M_rf.transpose() * C);
+    } else {
+      T.q_r = q.head(r);
+      T.v_r = v.head(r);
+      T.M_eff = M_rr;
+      T.b_r = h.head(r);
+      if (T.updated) update_basis(M.bottomRightCorner(nf, nf));
+    }
+    // rigid end-effector kinematics in the task axes (TermEvaluator.kinematics)
+    const Vec zero = Vec::Zero(r);
+    pin::forwardKinematics(rigid_, rdata_, CRef(T.q_r), CRef(T.v_r), CRef(zero));
+    const Eigen::Vector3d pos = pin::updateFramePlacement(rigid_, rdata_, fid_).translation();
+    const Eigen::Vector3d acc =
+        pin::getFrameClassicalAcceleration(rigid_, rdata_, fid_, pin::LOCAL_WORLD_ALIGNED)
+            .linear();
+    pin::computeJointJacobians(rigid_, rdata_, CRef(T.q_r));
+    pin::Data::Matrix6x J6 = pin::Data::Matrix6x::Zero(6, r);
+    pin::getFrameJacobian(rigid_, rdata_, fid_, pin::LOCAL_WORLD_ALIGNED, J6);
+    T.J.resize(nt, r);
+    T.x.resize(nt);
+    T.Jdv.resize(nt);
+    for (int i = 0; i < nt; ++i) {
+      T.J.row(i) = J6.row(o_.axes[i]);
+      T.x[i] = pos[o_.axes[i]];
+      T.Jdv[i] = acc[o_.axes[i]];
+    }
+    T.xd = T.J * T.v_r;
+    if (nf) {
+      const Vec g_f = need_h ? Vec(h.tail(nf) + c_.k_diag.cwiseProduct(q.tail(nf)) +
+                                   c_.d_diag.cwiseProduct(v.tail(nf)))
+                             : Vec(Vec::Zero(nf));
+      if (o_.exact) {
+        Mat rhs(nf, r + 1);
+        rhs << M_rf.transpose(), g_f;
+        Eigen::LLT<Mat> llt(M.bottomRightCorner(nf, nf));
+        if (llt.info() != Eigen::Success) throw std::runtime_error("M_ff not positive definite");
+        const Mat Y = llt.solve(rhs);
+        T.M_eff = M_rr - M_rf * Y.leftCols(r);
+        T.b_r = T.b_r - M_rf * Y.col(r);
+      }
+      T.G = -M_m_.transpose() * M_rf.transpose();
+      T.a = need_h ? Vec(-M_m_.transpose() * g_f) : Vec(Vec::Zero(nf));
+      T.phi = M_m_inv_ * q.tail(nf);
+      T.phid = M_m_inv_ * v.tail(nf);
+      T.a_g = o_.gravity_on_modes ? Vec(-M_m_.transpose() * c_.gravity(q).tail(nf))
+                                  : Vec(Vec::Zero(nf));
+    } else {
+      T.G = Mat::Zero(0, r);
+      T.a = T.phi = T.phid = T.a_g = Vec::Zero(0);
+    }
+  }
+
+  py::dict basis() const {
+    py::dict out;
+    out["M_m"] = M_m_;
+    out["M_m_inv"] = M_m_inv_;
+    out["omega"] = omega_;
+    out["K_phi"] = K_phi_;
+    return out;
+  }
+
+  const Vec& omega() const { return omega_; }
+  const Vec& K_phi() const { return K_phi_; }
+  int n() const { return c_.n; }
+  int n_r() const { return c_.n_r; }
+  int n_f() const { return c_.n_f; }
+  int n_t() const { return n_t_; }
+
+ private:
+  // ModalBasis.update: mass-normalised modes of (K_f, M), ascending frequencies
+  void update_basis(const Mat& M) {
+    Eigen::GeneralizedSelfAdjointEigenSolver<Mat> es(K_f_, M);
+    if (es.info() != Eigen::Success)
+      throw std::runtime_error("modal basis: (K_f, M) eigenproblem failed");
+    M_m_ = es.eigenvectors();
+    for (Eigen::Index j = 0; j < M_m_.cols(); ++j) {  // each mode's largest component > 0
+      Eigen::Index i;
+      M_m_.col(j).cwiseAbs().maxCoeff(&i);
+      if (M_m_(i, j) < 0) M_m_.col(j) *= -1.0;
+    }
+    M_m_inv_ = M_m_.transpose() * M;
+    K_phi_ = es.eigenvalues().cwiseMax(0.0);
+    omega_ = K_phi_.cwiseSqrt();
+  }
+
+  Coupled c_;
+  pin::Model rigid_;
+  pin::Data rdata_;
+  KernelOptions o_;
+  int n_t_ = 0;
+  pin::FrameIndex fid_ = 0;
+  Mat K_f_, M_m_, M_m_inv_;
+  Vec omega_, K_phi_;
+  long calls_ = 0;
+};
+
+// TermEvaluator for Python (PaperController, the QP): one call returns every term.
+class TermKernel {
+ public:
+  TermKernel(const ModelTable& aug, const RefM& S, const RefV& k, const RefV& d, int n_r,
+             const ModelTable& rigid, const KernelOptions& o, const RefM& M_m0)
+      : core_(aug, S, k, d, n_r, rigid, o, M_m0) {}
+
+  // (x, xd, Jdv, J, M_eff, b_r, G, a, phi, phid, q_r, v_r, a_g, basis_updated)
+  py::tuple terms(const RefV& q, const RefV& v) {
+    core_.compute(q, v, true, T_);
+    return py::make_tuple(T_.x, T_.xd, T_.Jdv, T_.J, T_.M_eff, T_.b_r, T_.G, T_.a, T_.phi,
+                          T_.phid, T_.q_r, T_.v_r, T_.a_g, T_.updated);
+  }
+  void reset() { core_.reset(); }
+  py::dict basis() const { return core_.basis(); }
+
+ private:
+  TermsCore core_;
+  TermsOut T_;
+};
+
+class NullSpaceKernel {
+ public:
+  NullSpaceKernel(const ModelTable& aug, const RefM& S, const RefV& k, const RefV& d,
+                  int n_r, const ModelTable& rigid, const KernelOptions& o, const RefM& M_m0)
+      : core_(aug, S, k, d, n_r, rigid, o, M_m0), o_(o) {
+    const int r = core_.n_r(), nf = core_.n_f();
+    n_t_ = core_.n_t();
+    if (o_.xi_d.size() != nf || o_.K_p.size() != n_t_ || o_.K_d.size() != n_t_)
+      throw std::invalid_argument("flexpin._native: gain sizes do not match the robot");
+    if (o_.J_e.rows() > 0 && (o_.J_e.cols() != r || o_.q0_e.size() != r))
+      throw std::invalid_argument("flexpin._native: extra task rows must have n_r columns");
     reset();
   }
 
   void reset() {
-    calls_ = 0;
+    core_.reset();
     have_q_ref_ = false;
   }
 
   void set_q_ref(const RefV& q_ref) {
-    check_size(q_ref, c_.n_r, "q_ref");
+    check_size(q_ref, core_.n_r(), "q_ref");
     q_ref_ = q_ref;
     have_q_ref_ = true;
   }
@@ -469,84 +632,26 @@ class NullSpaceKernel {
   //         k_d theta'_ref + k_p (theta_ref - theta_0)); empty without extra rows.
   py::tuple step(const RefV& q, const RefV& v, const RefV& x_d, const RefV& xd_d,
                  const RefV& xdd_d, const RefV& c_e) {
-    const int r = c_.n_r, nf = c_.n_f, nt = n_t_;
+    const int r = core_.n_r(), nf = core_.n_f(), nt = n_t_;
     const int ke = static_cast<int>(o_.J_e.rows());
-    check_size(q, c_.n, "q");
-    check_size(v, c_.n, "v");
     check_size(x_d, nt, "x_d");
     check_size(xd_d, nt, "xd_d");
     check_size(xdd_d, nt, "xdd_d");
     check_size(c_e, ke, "c_e");
-    // --- terms (TermEvaluator.__call__)
-    // h (the coupled bias forces) feeds b_r in joint coordinates and g_f of the exact
-    // model; the modal law in equivalent-rigid coordinates needs neither
-    const bool need_h = !(o_.equivalent_rigid && nf) || o_.exact;
-    Mat M;
-    Vec h = Vec::Zero(c_.n);
-    c_.mass_and_bias(q, v, M, h, need_h);
-    const bool update = nf && !o_.constant_basis && calls_ % o_.basis_period == 0;
-    ++calls_;
-    const Mat M_rr = M.topLeftCorner(r, r);
-    const Mat M_rf = M.topRightCorner(r, nf);
-    Vec q_r, v_r, b_r;
-    Mat M_eff;
-    if (o_.equivalent_rigid && nf) {
-      Eigen::LLT<Mat> llt(M_rr);
-      if (llt.info() != Eigen::Success) throw std::runtime_error("M_rr not positive definite");
-      const Mat C = llt.solve(M_rf);
-      q_r = q.head(r) + C * q.tail(nf);
-      v_r = v.head(r) + C * v.tail(nf);
-      pin::crba(rigid_, rdata_, CRef(q_r));
-      symmetrize(rdata_.M);
-      M_eff = rdata_.M;
-      b_r = pin::nonLinearEffects(rigid_, rdata_, CRef(q_r), CRef(v_r));
-      if (update) update_basis(M.bottomRightCorner(nf, nf) - M_rf.transpose() * C);
-    } else {
-      q_r = q.head(r);
-      v_r = v.head(r);
-      M_eff = M_rr;
-      b_r = h.head(r);
-      if (update) update_basis(M.bottomRightCorner(nf, nf));
-    }
-    // rigid end-effector kinematics in the task axes (TermEvaluator.kinematics)
-    const Vec zero = Vec::Zero(r);
-    pin::forwardKinematics(rigid_, rdata_, CRef(q_r), CRef(v_r), CRef(zero));
-    const pin::FrameIndex fid = fid_;
-    const Eigen::Vector3d pos = pin::updateFramePlacement(rigid_, rdata_, fid).translation();
-    const Eigen::Vector3d acc =
-        pin::getFrameClassicalAcceleration(rigid_, rdata_, fid, pin::LOCAL_WORLD_ALIGNED)
-            .linear();
-    pin::computeJointJacobians(rigid_, rdata_, CRef(q_r));
-    pin::Data::Matrix6x J6 = pin::Data::Matrix6x::Zero(6, r);
-    pin::getFrameJacobian(rigid_, rdata_, fid, pin::LOCAL_WORLD_ALIGNED, J6);
-    Mat J(nt, r);
-    Vec x(nt), Jdv(nt);
-    for (int i = 0; i < nt; ++i) {
-      J.row(i) = J6.row(o_.axes[i]);
-      x[i] = pos[o_.axes[i]];
-      Jdv[i] = acc[o_.axes[i]];
-    }
-    const Vec xd = J * v_r;
-    Mat G;
-    Vec phi, phid, a_g;
-    if (nf) {
-      if (o_.exact) {
-        const Vec g_f = h.tail(nf) + c_.k_diag.cwiseProduct(q.tail(nf)) +
-                        c_.d_diag.cwiseProduct(v.tail(nf));
-        Mat rhs(nf, r + 1);
-        rhs << M_rf.transpose(), g_f;
-        Eigen::LLT<Mat> llt(M.bottomRightCorner(nf, nf));
-        if (llt.info() != Eigen::Success) throw std::runtime_error("M_ff not positive definite");
-        const Mat Y = llt.solve(rhs);
-        M_eff = M_rr - M_rf * Y.leftCols(r);
-        b_r = b_r - M_rf * Y.col(r);
-      }
-      G = -M_m_.transpose() * M_rf.transpose();
-      phi = M_m_inv_ * q.tail(nf);
-      phid = M_m_inv_ * v.tail(nf);
-      a_g = o_.gravity_on_modes ? Vec(-M_m_.transpose() * c_.gravity(q).tail(nf))
-                                : Vec(Vec::Zero(nf));
-    }
+    core_.compute(q, v, false, T_);
+    const Vec& q_r = T_.q_r;
+    const Vec& v_r = T_.v_r;
+    const Vec& x = T_.x;
+    const Vec& xd = T_.xd;
+    const Vec& Jdv = T_.Jdv;
+    const Mat& J = T_.J;
+    const Mat& M_eff = T_.M_eff;
+    const Vec& b_r = T_.b_r;
+    const Mat& G = T_.G;
+    const Vec& a_g = T_.a_g;
+    Vec phi = T_.phi, phid = T_.phid;
+    const Vec& omega_ = core_.omega();
+    const Vec& K_phi_ = core_.K_phi();
     // --- the law (NullSpaceController.compute)
     if (!have_q_ref_) {
       q_ref_ = q_r;
@@ -615,9 +720,8 @@ class NullSpaceKernel {
     }
     const Vec tau = M_eff * qdd + b_r;
     const double vn = (P * v_r).norm();
-    return py::make_tuple(tau, vn, q_ref_, bool(update));
+    return py::make_tuple(tau, vn, q_ref_, T_.updated);
   }
-
   // The task's and the extra rows' references, evaluated in C++ by step_at.
   void set_references(const Reference& task, const Reference& extra) {
     check_reference(task, n_t_, "task");
@@ -639,36 +743,14 @@ class NullSpaceKernel {
     return step(q, v, xr_, xdr_, xddr_, c_e);
   }
 
-  py::dict basis() const {
-    py::dict out;
-    out["M_m"] = M_m_;
-    out["M_m_inv"] = M_m_inv_;
-    out["omega"] = omega_;
-    out["K_phi"] = K_phi_;
-    return out;
-  }
+  py::dict basis() const { return core_.basis(); }
 
  private:
-  // ModalBasis.update: mass-normalised modes of (K_f, M), ascending frequencies
-  void update_basis(const Mat& M) {
-    Eigen::GeneralizedSelfAdjointEigenSolver<Mat> es(K_f_, M);
-    if (es.info() != Eigen::Success)
-      throw std::runtime_error("modal basis: (K_f, M) eigenproblem failed");
-    M_m_ = es.eigenvectors();
-    M_m_inv_ = M_m_.transpose() * M;
-    K_phi_ = es.eigenvalues().cwiseMax(0.0);
-    omega_ = K_phi_.cwiseSqrt();
-  }
-
-  Coupled c_;
-  pin::Model rigid_;
-  pin::Data rdata_;
+  TermsCore core_;
   KernelOptions o_;
+  TermsOut T_;
   int n_t_ = 0;
-  pin::FrameIndex fid_ = 0;
-  Mat K_f_, M_m_, M_m_inv_;
-  Vec omega_, K_phi_, q_ref_;
-  long calls_ = 0;
+  Vec q_ref_;
   bool have_q_ref_ = false;
   Reference task_, extra_;
   bool have_refs_ = false;
@@ -738,6 +820,15 @@ PYBIND11_MODULE(_native, m) {
       .def_readwrite("q0_e", &KernelOptions::q0_e)
       .def_readwrite("k_p_e", &KernelOptions::k_p_e)
       .def_readwrite("k_d_e", &KernelOptions::k_d_e);
+
+  py::class_<TermKernel>(m, "TermKernel")
+      .def(py::init<const ModelTable&, const RefM&, const RefV&, const RefV&, int,
+                    const ModelTable&, const KernelOptions&, const RefM&>(),
+           py::arg("model"), py::arg("S"), py::arg("k_diag"), py::arg("d_diag"), py::arg("n_r"),
+           py::arg("rigid_model"), py::arg("options"), py::arg("M_ff0"))
+      .def("terms", &TermKernel::terms, py::arg("q"), py::arg("v"))
+      .def("reset", &TermKernel::reset)
+      .def("basis", &TermKernel::basis);
 
   py::class_<NullSpaceKernel>(m, "NullSpaceKernel")
       .def(py::init<const ModelTable&, const RefM&, const RefV&, const RefV&, int,

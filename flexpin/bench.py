@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from flexpin import native
 from flexpin.beam import Beam, Section
 from flexpin.robot import FlexibleRobot
 from flexpin.simulate import default_dt
@@ -36,6 +37,10 @@ class BenchRow:
         crba_path_us: M + h + Cholesky solve [us per call].
         rk4_step_us: One RK4 step of the coupled model [us].
         aba_us: ``pin.aba`` on the rigid robot, same run [us per call].
+        native_fd_us: The C++ forward dynamics (:func:`flexpin.native.plant`) called
+            from Python [us per call]; ``nan`` without the extension.
+        native_rk4_step_us: One RK4 step inside the C++ loop (100 steps per call)
+            [us]; ``nan`` without the extension.
     """
 
     case: str
@@ -45,6 +50,8 @@ class BenchRow:
     crba_path_us: float
     rk4_step_us: float
     aba_us: float
+    native_fd_us: float = float("nan")
+    native_rk4_step_us: float = float("nan")
 
     @property
     def ratio(self) -> float:
@@ -142,7 +149,12 @@ def _robot_row(case: str, robot: FlexibleRobot, number: int) -> BenchRow:
         f(q + h * v, v + h * a3, tau)
 
     step = time_call(rk4, max(1, number // 4))
-    return BenchRow(case, robot.n_r, robot.n_f, fd, crba, step, aba)
+    nat = native.plant(robot)
+    if nat is None:
+        return BenchRow(case, robot.n_r, robot.n_f, fd, crba, step, aba)
+    nfd = time_call(lambda: nat.forward_dynamics(q, v, tau), number)
+    nstep = time_call(lambda: nat.rk4(q, v, tau, h, 100), max(1, number // 100)) / 100
+    return BenchRow(case, robot.n_r, robot.n_f, fd, crba, step, aba, nfd, nstep)
 
 
 def run_benchmarks(quick: bool = False) -> list[BenchRow]:
@@ -202,11 +214,13 @@ def format_table(rows: list[BenchRow]) -> str:
     """Markdown table of ``rows``."""
     head = (
         "| case | n_r | n_f | flexpin FD [us] | M+h+solve [us] | RK4 step [us] | "
-        "pin.aba rigid [us] | FD / aba |\n|---|---|---|---|---|---|---|---|"
+        "pin.aba rigid [us] | FD / aba | native FD [us] | native FD / aba | "
+        "native RK4 step [us] |\n|---|---|---|---|---|---|---|---|---|---|---|"
     )
     body = [
         f"| {r.case} | {r.n_r} | {r.n_f} | {r.flexpin_us:.2f} | {r.crba_path_us:.2f} | "
-        f"{r.rk4_step_us:.1f} | {r.aba_us:.2f} | {r.ratio:.1f} |"
+        f"{r.rk4_step_us:.1f} | {r.aba_us:.2f} | {r.ratio:.1f} | {r.native_fd_us:.2f} | "
+        f"{r.native_fd_us / r.aba_us:.1f} | {r.native_rk4_step_us:.2f} |"
         for r in rows
     ]
-    return "\n".join([head, *body])
+    return "\n".join([f"flexpin.native: {native.status()}", "", head, *body])

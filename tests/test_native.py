@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers import NullSpaceController, computed_torque
+from controllers import NullSpaceController, PaperController, computed_torque
 from controllers.closed_loop import run_closed_loop
 from controllers.planner import OrientationPlan, OrientationTask, plan_beam_orientation
 from controllers.reproduction import PAPER_Q0_DEG, manoeuvres
@@ -157,9 +157,9 @@ def test_null_space_step_matches_python(paper_robot: FlexibleRobot, config: str)
         np.testing.assert_allclose(tau_n, tau_p, rtol=0, atol=1e-11 * np.abs(tau_p).max())
         assert d_n.null_velocity == pytest.approx(d_p.null_velocity, rel=1e-12, abs=1e-14)
         np.testing.assert_allclose(native_c.q_ref, python_c.q_ref, atol=1e-14)
-    # the basis the native step used is the one terms.basis reports
+    # the basis the native step used is the one terms.basis reports (same sign convention)
     np.testing.assert_allclose(
-        np.abs(native_c.terms.basis.M_m), np.abs(python_c.terms.basis.M_m), rtol=1e-10
+        native_c.terms.basis.M_m, python_c.terms.basis.M_m, rtol=0, atol=1e-10
     )
     np.testing.assert_allclose(native_c.terms.basis.omega, python_c.terms.basis.omega, rtol=1e-12)
 
@@ -241,3 +241,36 @@ def test_disabled_by_environment(monkeypatch) -> None:
     monkeypatch.setenv("FLEXPIN_NATIVE", "0")
     assert not native.available() and native.module() is None
     assert "pure Python" in native.status()
+
+
+@needs_native
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"case": 1},
+        {"case": 2, "vibration": "damping", "coordinates": "equivalent-rigid"},
+        {"case": 2, "vibration": "paper"},
+        {"case": 2, "model": "exact"},
+    ],
+    ids=["case 1", "case 2 damping equivalent-rigid", "case 2 paper", "case 2 exact"],
+)
+def test_paper_law_on_native_terms_matches_python(
+    paper_robot: FlexibleRobot, kw: dict[str, object]
+) -> None:
+    # PaperController keeps its law in Python; only TermEvaluator's terms are native.
+    # The exact model's tau_eps solve amplifies round-off most (measured 1.3e-10 rel.).
+    traj = manoeuvres(paper_robot, Q0)["bang-bang"]
+    a = PaperController(paper_robot, traj, **kw)  # type: ignore[arg-type]
+    b = PaperController(paper_robot, traj, backend="python", **kw)  # type: ignore[arg-type]
+    assert (a.terms.backend, b.terms.backend) == ("native", "python")
+    for k, (q, v) in enumerate(_states(paper_robot, 12, seed=6)):
+        q[:5] = Q0 + 0.05 * (q[:5] / 2.5)
+        v[:5] *= 0.5
+        tau_n, _ = a.compute(0.3 * k, q, v)
+        tau_p, _ = b.compute(0.3 * k, q, v)
+        np.testing.assert_allclose(tau_n, tau_p, rtol=0, atol=1e-9 * np.abs(tau_p).max())
+        Tn, Tp = a.terms(q, v), b.terms(q, v)
+        for name in ("x", "xd", "Jdv", "J", "M_eff", "b_r", "G", "a", "phi", "phid", "q_r"):
+            got, want = getattr(Tn, name), getattr(Tp, name)
+            scale = max(float(np.abs(want).max(initial=0.0)), 1e-300)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * scale, err_msg=name)
