@@ -50,11 +50,12 @@ def main(quick: bool = False) -> dict[str, Any]:
     def controllers(backend: str) -> dict[str, Any]:
         nat = {"backend": backend}
         return {
-            "paper case 1 (decoupled, as written)": PaperController(robot, traj, case=1),
+            "paper case 1 (decoupled, as written)": PaperController(robot, traj, case=1, **nat),
             "paper case 2 (damping), equivalent-rigid": PaperController(
                 robot,
                 traj,
                 case=2,
+                **nat,
                 vibration="damping",
                 coordinates="equivalent-rigid",
                 self_motion_damping=20.0,
@@ -72,9 +73,15 @@ def main(quick: bool = False) -> dict[str, Any]:
     rows = []
     ctrls = controllers("auto")
     refs = controllers("python")
+
+    def label(c: Any) -> str:  # PaperController: its law in Python, terms in C++
+        if isinstance(c, PaperController):
+            return "python" if c.terms.backend == "python" else "native terms, python law"
+        return str(c.backend)
+
     for name, c in ctrls.items():
-        backend = getattr(c, "backend", "python")
-        pairs = [(backend, c)] + ([("python", refs[name])] if backend == "native" else [])
+        backend = label(c)
+        pairs = [(backend, c)] + ([("python", refs[name])] if backend != "python" else [])
         for label, ctrl in pairs:
             ctrl.compute(1.0, q, v)
             us = time_call(lambda ctrl=ctrl: ctrl.compute(1.0, q, v), number)

@@ -250,7 +250,9 @@ def simulate(
     tau = zero
     step = 0
     while True:
-        t = step * h
+        # control instants are exact multiples of control_dt (step * h drifts by an ulp,
+        # which flips one-sided references, e.g. a plan's grid node, with the plant step)
+        t = (step // sub) * control_dt if held and step % sub == 0 else step * h  # type: ignore[operator]
         if not held or step % sub == 0:  # held: the controller's sample for [t, t + T_c)
             try:
                 tau = _torque(fn(t, q, v), r)

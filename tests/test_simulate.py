@@ -104,6 +104,20 @@ def test_zero_order_hold(paper_robot) -> None:
     assert res.meta["mode"] == "closed-loop"
 
 
+@pytest.mark.parametrize("dt", [None, 1e-3 / 3, 1e-3 / 7])
+def test_controller_is_sampled_at_exact_multiples_of_the_control_period(paper_robot, dt) -> None:
+    # step * h drifts by an ulp from k * control_dt (e.g. 180 * (1e-3 / 9) != 0.02), which
+    # would flip one-sided references (a plan's grid node) with the plant step
+    seen: list[float] = []
+
+    def tau(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        seen.append(t)
+        return np.zeros(5)
+
+    simulate(paper_robot, np.zeros(5), None, 0.2, tau, dt=dt, control_dt=1e-3)
+    assert seen == [k * 1e-3 for k in range(201)]
+
+
 def test_progress_is_reported(paper_robot) -> None:
     seen: list[float] = []
     simulate(paper_robot, Q0, None, 0.01, progress=seen.append)
