@@ -6,7 +6,7 @@ Each controller is timed on the paper arm at a mid-manoeuvre state (best of 5 re
 N calls), with the backend it gets by default (``native`` when the C++ extension
 supports it, see flexpin.native) and, for those, with ``backend="python"`` (the
 reference). The closed-loop figure is the wall time of the 6 s eq. (27) run at 1 kHz with
-the recommended controller (planning excluded; median and best of 3 runs), with
+the recommended controller (planning excluded; median and best of 5 runs), with
 flexpin's default plant step (9 RK4 steps per control period) and with 3, natively and
 with the pure Python paths (FLEXPIN_NATIVE=0, one run).
 """
@@ -74,13 +74,13 @@ def main(quick: bool = False) -> dict[str, Any]:
     ctrls = controllers("auto")
     refs = controllers("python")
 
-    def label(c: Any) -> str:  # PaperController: its law in Python, terms in C++
+    def backend_of(c: Any) -> str:  # PaperController: its law in Python, terms in C++
         if isinstance(c, PaperController):
             return "python" if c.terms.backend == "python" else "native terms, python law"
         return str(c.backend)
 
     for name, c in ctrls.items():
-        backend = label(c)
+        backend = backend_of(c)
         pairs = [(backend, c)] + ([("python", refs[name])] if backend != "python" else [])
         for label, ctrl in pairs:
             ctrl.compute(1.0, q, v)
@@ -92,8 +92,8 @@ def main(quick: bool = False) -> dict[str, Any]:
     loops = []
     t_final = 1.0 if quick else 6.0
     runs = (
-        ("native", "default plant step", None, 3),
-        ("native", "3 RK4 steps per control period", 1e-3 / 3, 3),
+        ("native", "default plant step", None, 5),
+        ("native", "3 RK4 steps per control period", 1e-3 / 3, 5),
         ("python", "default plant step", None, 1),
         ("python", "3 RK4 steps per control period", 1e-3 / 3, 1),
     )

@@ -290,6 +290,36 @@ class NullSpaceController(Controller):
             self._sync_basis()
         return tau, Diagnostics(_EMPTY, float("nan"), -1, float("nan"), vn)
 
+    def native_loop(self) -> Any:
+        """The C++ step if a whole closed loop can run natively (see :func:`flexpin.simulate`).
+
+        ``None`` unless this controller steps natively with its references in C++.
+        """
+        return self._kernel if self._kernel is not None and self._refs_native else None
+
+    def record_native_loop(
+        self, t: Array, null_velocity: Array, seconds: float, q_ref: Array, updated: bool
+    ) -> None:
+        """Log a closed loop that ran in C++: what ``__call__`` would have recorded.
+
+        Args:
+            t: ``(K,)`` sample times [s].
+            null_velocity: ``(K,)`` ``||P v_r||`` at each sample [rad/s].
+            seconds: Time spent in the controller steps [s].
+            q_ref: ``(n_r,)`` the posture in use [rad].
+            updated: Whether the modal basis changed during the run.
+        """
+        nan = float("nan")
+        self.log.extend(
+            (float(ti), Diagnostics(_EMPTY, nan, -1, nan, float(vn)))
+            for ti, vn in zip(t, null_velocity, strict=True)
+        )
+        self.compute_time += seconds
+        if self.q_ref is None:
+            self.q_ref = np.array(q_ref)
+        if updated or not self._basis_synced:
+            self._sync_basis()
+
     def _sync_basis(self) -> None:
         """Copy the native step's modal basis into ``self.terms.basis`` (introspection)."""
         self.terms.sync_basis(self._kernel)

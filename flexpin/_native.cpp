@@ -20,6 +20,7 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/energy.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
@@ -29,6 +30,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -197,6 +199,15 @@ struct Coupled {
     h.noalias() = S.transpose() * pin::nonLinearEffects(model, data, CRef(y), CRef(yd));
   }
 
+  double energy(const Vec& q, const Vec& v) {
+    y.noalias() = S * q;
+    yd.noalias() = S * v;
+    const double T = pin::computeKineticEnergy(model, data, CRef(y), CRef(yd));
+    const double U = pin::computePotentialEnergy(model, data, CRef(y));
+    const auto qf = q.tail(n_f);
+    return T + U + 0.5 * qf.dot(k_diag.cwiseProduct(qf));
+  }
+
   Vec gravity(const Vec& q) {
     y.noalias() = S * q;
     return S.transpose() * pin::computeGeneralizedGravity(model, data, CRef(y));
@@ -227,12 +238,21 @@ class Plant {
     check_size(q0, c_.n, "q");
     check_size(v0, c_.n, "v");
     check_size(tau, c_.n_r, "tau");
-    const int n = c_.n, r = c_.n_r;
-    Vec q = q0, v = v0, u = tau;
-    Vec a1(n), a2(n), a3(n), a4(n), q2(n), v2(n), q3(n), v3(n), q4(n), v4(n);
+    Vec q = q0, v = v0;
     double work = 0.0, work_abs = 0.0;
-    int status = 0, done = 0;
-    for (; done < steps; ++done) {
+    int done = 0;
+    const int status = rk4_steps(q, v, tau, h, steps, work, work_abs, done);
+    return py::make_tuple(q, v, work, work_abs, done, status);
+  }
+
+  // The loop of rk4() on (q, v) in place; adds to work / work_abs; returns the status.
+  int rk4_steps(Vec& q, Vec& v, const Vec& u, double h, int steps, double& work,
+                double& work_abs, int& done) {
+    const int n = c_.n, r = c_.n_r;
+    a1_.resize(n), a2_.resize(n), a3_.resize(n), a4_.resize(n);
+    Vec &a1 = a1_, &a2 = a2_, &a3 = a3_, &a4 = a4_;
+    Vec q2(n), v2(n), q3(n), v3(n), q4(n), v4(n);
+    for (done = 0; done < steps; ++done) {
       bool ok = c_.forward_dynamics(q, v, u, a1);
       q2 = q + 0.5 * h * v;
       v2 = v + 0.5 * h * a1;
@@ -243,10 +263,7 @@ class Plant {
       q4 = q + h * v3;
       v4 = v + h * a3;
       ok = ok && c_.forward_dynamics(q4, v4, u, a4);
-      if (!ok) {
-        status = 2;
-        break;
-      }
+      if (!ok) return 2;
       const double dw = (h / 6.0) * (u.dot(v.head(r)) +
                                      2.0 * (u.dot(v2.head(r)) + u.dot(v3.head(r))) +
                                      u.dot(v4.head(r)));
@@ -255,13 +272,15 @@ class Plant {
       work += dw;
       work_abs += std::abs(dw);
       if (!std::isfinite(q.sum() + v.sum())) {
-        status = 1;
         ++done;
-        break;
+        return 1;
       }
     }
-    return py::make_tuple(q, v, work, work_abs, done, status);
+    return 0;
   }
+
+  // FlexibleRobot.energy: kinetic + gravity + elastic [J].
+  double energy(const Vec& q, const Vec& v) { return c_.energy(q, v); }
 
   // World placements of joint `joint` at each row of Q (FrameKinematics.positions):
   // (N, 12) rows of R (row-major) and p [m].
@@ -290,6 +309,7 @@ class Plant {
 
  private:
   Coupled c_;
+  Vec a1_, a2_, a3_, a4_;
 };
 
 // ---------------------------------------------------------------------------- references
@@ -632,6 +652,15 @@ class NullSpaceKernel {
   //         k_d theta'_ref + k_p (theta_ref - theta_0)); empty without extra rows.
   py::tuple step(const RefV& q, const RefV& v, const RefV& x_d, const RefV& xd_d,
                  const RefV& xdd_d, const RefV& c_e) {
+    Vec tau;
+    double vn = 0.0;
+    const bool updated = step_core(q, v, x_d, xd_d, xdd_d, c_e, tau, vn);
+    return py::make_tuple(tau, vn, q_ref_, updated);
+  }
+
+  // step() into (tau, vn); returns whether the modal basis was recomputed.
+  bool step_core(const RefV& q, const RefV& v, const RefV& x_d, const RefV& xd_d,
+                 const RefV& xdd_d, const RefV& c_e, Vec& tau, double& vn) {
     const int r = core_.n_r(), nf = core_.n_f(), nt = n_t_;
     const int ke = static_cast<int>(o_.J_e.rows());
     check_size(x_d, nt, "x_d");
@@ -718,9 +747,9 @@ class NullSpaceKernel {
         qdd += corr;
       }
     }
-    const Vec tau = M_eff * qdd + b_r;
-    const double vn = (P * v_r).norm();
-    return py::make_tuple(tau, vn, q_ref_, T_.updated);
+    tau = M_eff * qdd + b_r;
+    vn = (P * v_r).norm();
+    return T_.updated;
   }
   // The task's and the extra rows' references, evaluated in C++ by step_at.
   void set_references(const Reference& task, const Reference& extra) {
@@ -733,6 +762,13 @@ class NullSpaceKernel {
 
   // step() at time t [s], the references evaluated here (one call per control step).
   py::tuple step_at(double t, const RefV& q, const RefV& v) {
+    Vec tau;
+    double vn = 0.0;
+    const bool updated = step_at_core(t, q, v, tau, vn);
+    return py::make_tuple(tau, vn, q_ref_, updated);
+  }
+
+  bool step_at_core(double t, const RefV& q, const RefV& v, Vec& tau, double& vn) {
     if (!have_refs_) throw std::invalid_argument("flexpin._native: no references set");
     eval_reference(task_, t, xr_, xdr_, xddr_);
     Vec c_e(o_.J_e.rows());
@@ -740,8 +776,12 @@ class NullSpaceKernel {
       eval_reference(extra_, t, er_, edr_, eddr_);
       c_e = eddr_ + o_.k_d_e * edr_ + o_.k_p_e * (er_ - extra_.x0);
     }
-    return step(q, v, xr_, xdr_, xddr_, c_e);
+    return step_core(q, v, xr_, xdr_, xddr_, c_e, tau, vn);
   }
+
+  bool has_references() const { return have_refs_; }
+  const Vec& q_ref() const { return q_ref_; }
+  int n_r() const { return core_.n_r(); }
 
   py::dict basis() const { return core_.basis(); }
 
@@ -756,6 +796,103 @@ class NullSpaceKernel {
   bool have_refs_ = false;
   Vec xr_, xdr_, xddr_, er_, edr_, eddr_;
 };
+
+
+// ---------------------------------------------------------------------------- closed loop
+// flexpin.simulate.simulate for a held NullSpaceKernel on a Plant, recording every control
+// period: the same sequence (sample, record, RK4 steps, energy check) without returning to
+// Python. Runs from `step` (a multiple of `sub`) for at most `max_periods` periods.
+// status: 0 running/finished, 1 non-finite state, 2 M not positive definite, 3 non-finite
+// torque, 4 the controller failed (message), 5 energy blow-up (energy).
+py::dict closed_loop(Plant& plant, NullSpaceKernel& kernel, const RefV& q0, const RefV& v0,
+                     long step, long n_steps, int sub, double h, double control_dt,
+                     long max_periods, double e0, double work, double work_abs,
+                     int energy_every, double energy_rtol) {
+  const int n = plant.n(), r = plant.n_r();
+  check_size(q0, n, "q");
+  check_size(v0, n, "v");
+  if (sub < 1 || step % sub != 0 || n_steps < step || max_periods < 1 || !(h > 0))
+    throw std::invalid_argument("flexpin._native: bad closed-loop grid");
+  if (!kernel.has_references())
+    throw std::invalid_argument("flexpin._native: the kernel has no references");
+  const long periods = std::min(max_periods, (n_steps - step) / sub + 1);
+  Vec T(periods + 1), VN(periods + 1);
+  Mat Q(periods + 1, n), V(periods + 1, n), U(periods + 1, r);
+  Vec q = q0, v = v0, tau = Vec::Zero(r);
+  long k = 0;
+  int status = 0, done = 0;
+  double vn = 0.0, energy = 0.0, ctrl_s = 0.0, status_t = 0.0;
+  bool updated = false, finished = false;
+  std::string message;
+  while (true) {
+    const double t = static_cast<double>(step / sub) * control_dt;  // exact multiples
+    if (step % sub == 0) {
+      const auto c0 = std::chrono::steady_clock::now();
+      try {
+        updated = kernel.step_at_core(t, q, v, tau, vn) || updated;
+      } catch (const std::exception& e) {
+        status = 4;
+        status_t = t;
+        message = e.what();
+        break;
+      }
+      ctrl_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+      if (!tau.allFinite()) {
+        status = 3;
+        status_t = t;
+        break;
+      }
+    }
+    T[k] = t;
+    Q.row(k) = q.transpose();
+    V.row(k) = v.transpose();
+    U.row(k) = tau.transpose();
+    VN[k] = vn;
+    ++k;
+    if (step == n_steps) {
+      finished = true;
+      break;
+    }
+    const int kk = static_cast<int>(std::min<long>(sub, n_steps - step));
+    status = plant.rk4_steps(q, v, tau, h, kk, work, work_abs, done);
+    if (status) {
+      status_t = static_cast<double>(step + done) * h;
+      break;
+    }
+    const bool check = (step + kk - 1) / energy_every != (step - 1) / energy_every ||
+                       step == 0 || step + kk == n_steps;
+    step += kk;
+    if (check) {
+      energy = plant.energy(q, v);
+      if (energy - e0 - work > energy_rtol * (std::abs(e0) + work_abs) + 1e-9) {
+        status = 5;
+        status_t = static_cast<double>(step) * h;
+        break;
+      }
+    }
+    if (k == periods) break;  // chunk done; the caller records `step` next
+  }
+  py::dict out;
+  out["t"] = Vec(T.head(k));
+  out["q"] = Mat(Q.topRows(k));
+  out["v"] = Mat(V.topRows(k));
+  out["tau"] = Mat(U.topRows(k));
+  out["null_velocity"] = Vec(VN.head(k));
+  out["state_q"] = q;
+  out["state_v"] = v;
+  out["step"] = step;
+  out["work"] = work;
+  out["work_abs"] = work_abs;
+  out["energy"] = energy;
+  out["status"] = status;
+  out["status_t"] = status_t;
+  out["message"] = message;
+  out["controller_s"] = ctrl_s;
+  out["basis_updated"] = updated;
+  out["finished"] = finished;
+  out["q_ref"] = kernel.q_ref();
+  return out;
+}
 
 }  // namespace
 
@@ -774,6 +911,11 @@ PYBIND11_MODULE(_native, m) {
       .def_readwrite("gravity", &ModelTable::gravity)
       .def_readwrite("frame_parent", &ModelTable::frame_parent)
       .def_readwrite("frame_placement", &ModelTable::frame_placement);
+
+  m.def("closed_loop", &closed_loop, py::arg("plant"), py::arg("kernel"), py::arg("q"),
+        py::arg("v"), py::arg("step"), py::arg("n_steps"), py::arg("sub"), py::arg("h"),
+        py::arg("control_dt"), py::arg("max_periods"), py::arg("e0"), py::arg("work"),
+        py::arg("work_abs"), py::arg("energy_every"), py::arg("energy_rtol"));
 
   py::class_<Reference>(m, "Reference")
       .def(py::init<>())
@@ -794,6 +936,8 @@ PYBIND11_MODULE(_native, m) {
       .def("rk4", &Plant::rk4, py::arg("q"), py::arg("v"), py::arg("tau"), py::arg("h"),
            py::arg("steps"))
       .def("joint_placements", &Plant::joint_placements, py::arg("Q"), py::arg("joint"))
+      .def("energy", [](Plant& p, const RefV& q, const RefV& v) { return p.energy(q, v); },
+           py::arg("q"), py::arg("v"))
       .def_property_readonly("n", &Plant::n)
       .def_property_readonly("n_r", &Plant::n_r);
 

@@ -155,6 +155,88 @@ def _rk4_step(
     return q, v, dw
 
 
+def _native_closed_loop(
+    robot: FlexibleRobot,
+    plant: Any,
+    kernel: Any,
+    controller: Any,
+    q: Array,
+    v: Array,
+    n_steps: int,
+    sub: int,
+    h: float,
+    control_dt: float,
+    e0: float,
+    meta: dict[str, Any],
+    buffers: tuple[Array, Array, Array, Array],
+    progress: Progress | None,
+) -> Result:
+    """The held closed loop of :func:`simulate`, run by ``flexpin._native.closed_loop``.
+
+    The same sequence as the Python loop (sample at ``k * control_dt``, record, RK4 steps,
+    energy check every ``_ENERGY_EVERY`` steps), in chunks of 1000 periods between which
+    ``progress`` is called; the controller gets its log and timing afterwards through
+    ``controller.record_native_loop``.
+    """
+    from flexpin.native import module
+
+    mod: Any = module()
+    T, Q, V, U = buffers
+    ts, vns = [], []
+    k_rec, step, work, work_abs, ctrl_s = 0, 0, 0.0, 0.0, 0.0
+    wall = time.perf_counter()
+    while True:
+        out = mod.closed_loop(
+            plant, kernel, q, v, step, n_steps, sub, h, control_dt, 1000, e0, work, work_abs,
+            _ENERGY_EVERY, _ENERGY_RTOL,
+        )  # fmt: skip
+        m = len(out["t"])
+        T[k_rec : k_rec + m], Q[k_rec : k_rec + m] = out["t"], out["q"]
+        V[k_rec : k_rec + m], U[k_rec : k_rec + m] = out["v"], out["tau"]
+        k_rec += m
+        ts.append(out["t"])
+        vns.append(out["null_velocity"])
+        q, v, step = out["state_q"], out["state_v"], int(out["step"])
+        work, work_abs, ctrl_s = out["work"], out["work_abs"], ctrl_s + out["controller_s"]
+        status = int(out["status"])
+        if status or out["finished"]:
+            break
+        if progress is not None:
+            progress(step / n_steps)
+    controller.record_native_loop(
+        np.concatenate(ts), np.concatenate(vns), ctrl_s, out["q_ref"], bool(out["basis_updated"])
+    )
+
+    def partial() -> Result:
+        return _result(
+            robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], {**meta, "diverged": True}
+        )
+
+    t_bad = float(out["status_t"])
+    if status == 1:
+        raise _diverged(robot, t_bad, q, v, "non-finite state", partial())
+    if status == 2:
+        why = "the dynamics could not be solved: mass matrix not positive definite"
+        raise _diverged(robot, t_bad, q, v, why, partial())
+    if status == 3:
+        tau = controller(t_bad, q, v)  # the Python step names the bad torque
+        raise _diverged(robot, t_bad, q, v, f"the torque input returned {tau}", partial())
+    if status == 4:
+        why = f"the torque input failed: {out['message']}"
+        raise _diverged(robot, t_bad, q, v, why, partial())
+    if status == 5:
+        energy = float(out["energy"])
+        why = f"energy blow-up: E = {energy:.6g} J > E0 + work = {e0 + work:.6g} J"
+        raise _diverged(robot, t_bad, q, v, why, partial())
+    if progress is not None:
+        progress(1.0)
+    meta["wall_time_s"] = time.perf_counter() - wall
+    meta["work_J"] = work
+    meta["energy_J"] = [e0, robot.energy(q, v)]
+    meta["native_loop"] = True
+    return _result(robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], meta)
+
+
 def simulate(
     robot: FlexibleRobot,
     q0: ArrayLike,
@@ -247,6 +329,14 @@ def simulate(
     # held input recorded on control boundaries: whole periods in one native call
     nat = plant_native(robot) if held and stride % sub == 0 else None
     base_meta["native"] = nat is not None
+    # a controller with a native step, recorded every period: the whole loop in C++
+    loop = getattr(fn, "native_loop", None) if nat is not None and stride == sub else None
+    kernel = loop() if loop is not None else None
+    if kernel is not None:
+        return _native_closed_loop(
+            robot, nat, kernel, fn, q, v, n_steps, sub, h, float(control_dt or 0.0), e0, base_meta,
+            (T, Q, V, U), progress,
+        )  # fmt: skip
     tau = zero
     step = 0
     while True:

@@ -274,3 +274,51 @@ def test_paper_law_on_native_terms_matches_python(
             got, want = getattr(Tn, name), getattr(Tp, name)
             scale = max(float(np.abs(want).max(initial=0.0)), 1e-300)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * scale, err_msg=name)
+
+
+@needs_native
+def test_whole_closed_loop_in_cxx_matches_the_per_period_path(paper_robot: FlexibleRobot) -> None:
+    # simulate hands the whole loop to flexpin._native.closed_loop when the controller steps
+    # natively; wrapped in a plain function it runs period by period (native RK4 only).
+    # 2.5 s crosses two 1000-period chunk boundaries; the arithmetic is the same.
+    ctrl = _recommended(paper_robot, "auto", "bang-bang")
+    fused = run_closed_loop(paper_robot, ctrl, Q0, 2.5, dt=1e-3 / 3)
+    log_fused = [(t, d.null_velocity) for t, d in ctrl.log]
+    time_fused = ctrl.compute_time
+    ref = _recommended(paper_robot, "auto", "bang-bang")
+    per_period = simulate(
+        paper_robot, Q0, None, 2.5, lambda t, q, v: ref(t, q, v), dt=1e-3 / 3, control_dt=1e-3
+    )
+    assert fused.meta["native_loop"] and "native_loop" not in per_period.meta
+    np.testing.assert_array_equal(fused.t, per_period.t)
+    np.testing.assert_allclose(fused.q_r, per_period.q_r, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fused.tau, per_period.tau, rtol=0, atol=1e-9)
+    assert fused.meta["work_J"] == pytest.approx(per_period.meta["work_J"], rel=1e-12)
+    # the controller's log is what __call__ would have written
+    assert [t for t, _ in log_fused] == [t for t, _ in ref.log]
+    np.testing.assert_allclose(
+        [vn for _, vn in log_fused], [d.null_velocity for _, d in ref.log], rtol=1e-9, atol=1e-15
+    )
+    assert 0.0 < time_fused < fused.meta["wall_time_s"]
+    np.testing.assert_allclose(ctrl.q_ref, ref.q_ref, atol=1e-15)
+    assert fused.extras["null_velocity"].shape == fused.t.shape
+
+
+@needs_native
+def test_diverging_native_loop_is_reported_like_python(
+    paper_robot: FlexibleRobot, monkeypatch
+) -> None:
+    # computed torque in joint coordinates diverges at a 1 kHz hold (README): the fused
+    # loop must stop at the same time, with the partial result and the controller's log
+    traj = manoeuvres(paper_robot, Q0)["bang-bang"]
+    got = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("FLEXPIN_NATIVE", flag)
+        ctrl = computed_torque(paper_robot, traj)
+        with pytest.raises(SimulationDivergedError) as e:
+            run_closed_loop(paper_robot, ctrl, Q0, 1.0)
+        assert e.value.result is not None and len(e.value.result.t) > 10
+        assert len(ctrl.log) >= len(e.value.result.t) - 1
+        got.append((ctrl.backend, e.value.t))
+    assert [b for b, _ in got] == ["native", "python"]
+    assert got[0][1] == pytest.approx(got[1][1], abs=2e-3)
