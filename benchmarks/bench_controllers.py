@@ -8,7 +8,8 @@ supports it, see flexpin.native) and, for those, with ``backend="python"`` (the
 reference). The closed-loop figure is the wall time of the 6 s eq. (27) run at 1 kHz with
 the recommended controller (planning excluded; median and best of 5 runs), with
 flexpin's default plant step (9 RK4 steps per control period) and with 3, natively and
-with the pure Python paths (FLEXPIN_NATIVE=0, one run).
+with the pure Python paths (FLEXPIN_NATIVE=0, one run). Last, what the plant step costs in
+accuracy: the same run with 9, 3 and 2 RK4 steps per period against 27.
 """
 
 from __future__ import annotations
@@ -134,7 +135,30 @@ def main(quick: bool = False) -> dict[str, Any]:
                 "peak_deflection_m": res.max_tip_deflection(0, 5),
             }
         )
-    return {"native": native.status(), "aba_us": aba, "controllers": rows, "closed_loop": loops}
+    # what the plant step costs in accuracy: each run against 27 RK4 steps per period
+    accuracy = []
+    runs_acc = {k: run_closed_loop(robot, rec, q0, t_final, dt=1e-3 / k) for k in (27, 9, 3, 2)}
+    fine = runs_acc[27]
+    for k, res in runs_acc.items():
+        accuracy.append(
+            {
+                "rk4_steps_per_period": k,
+                "peak_deflection_m": res.max_tip_deflection(0, 5),
+                "residual_deflection_m": res.max_tip_deflection(5, 6),
+                "peak_rel_error": res.max_tip_deflection(0, 5) / fine.max_tip_deflection(0, 5) - 1,
+                "max_deflection_error_m": float(
+                    np.abs(res.tip_deflection - fine.tip_deflection).max()
+                ),
+                "max_joint_error_rad": float(np.abs(res.q_r - fine.q_r).max()),
+            }
+        )
+    return {
+        "native": native.status(),
+        "aba_us": aba,
+        "controllers": rows,
+        "closed_loop": loops,
+        "plant_step_accuracy": accuracy,
+    }
 
 
 def format_report(r: dict[str, Any]) -> str:
@@ -161,6 +185,18 @@ def format_report(r: dict[str, Any]) -> str:
         f"{x['real_time_factor_median']:.1f} ({x['real_time_factor_best']:.1f}) | {x['runs']} | "
         f"{1e3 * x['peak_deflection_m']:.4f} |"
         for x in r["closed_loop"]
+    ]
+    lines += [
+        "",
+        "| RK4 steps per control period | peak defl. [mm] | residual [um] | peak vs 27 steps | "
+        "max deflection error [m] | max joint error [rad] |",
+        "|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {a['rk4_steps_per_period']} | {1e3 * a['peak_deflection_m']:.5f} | "
+        f"{1e6 * a['residual_deflection_m']:.4f} | {a['peak_rel_error']:+.1e} | "
+        f"{a['max_deflection_error_m']:.1e} | {a['max_joint_error_rad']:.1e} |"
+        for a in r["plant_step_accuracy"]
     ]
     return "\n".join(lines)
 
