@@ -11,7 +11,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 export FLEXPIN_REQUIRE_NATIVE ?= 1
 
 # what setup.py compiles flexpin._native against (headers of pin, Eigen, pybind11)
-BUILD_DEPS := "setuptools>=68" wheel "pybind11>=2.12" "cmeel-eigen>=3.4" "pin>=4.1"
+BUILD_DEPS := "setuptools>=77" wheel "pybind11>=2.12" "cmeel-eigen>=3.4" "pin>=4.1"
 
 .PHONY: demo test lint bench clean
 
