@@ -12,6 +12,10 @@ mode of the arm (``0.2 / omega_max``). A run that produces NaN/inf, or whose
 mechanical energy exceeds its initial energy plus the work of the torques (an
 integrator blow-up), stops with :class:`~flexpin.exceptions.SimulationDivergedError`
 naming the time and the coordinate.
+
+With the C++ extension (:mod:`flexpin.native`), a held run integrates each control
+period in one native call, and a controller that steps natively (``native_loop()``)
+has the whole loop run in C++; the Python loop below is the reference for both.
 """
 
 from __future__ import annotations
