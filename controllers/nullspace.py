@@ -193,13 +193,11 @@ class NullSpaceController(Controller):
         self._kernel: Any = None
         self._refs_native = False
         self._basis_synced = False
-        why = self._native_kernel()
+        why = "backend='python'" if backend == "python" else self._native_kernel()
         if backend == "native" and why:
             raise ControllerError(f"{self.name}: the native backend cannot be used: {why}")
-        if backend == "python":
-            self._kernel = None
         if self._kernel is not None and self.q_ref is not None:
-            self._kernel.set_q_ref(self.q_ref)  # type: ignore[attr-defined]
+            self._kernel.set_q_ref(self.q_ref)
         self.backend = "python" if self._kernel is None else "native"
         self._no_rows = np.zeros(0)
 
@@ -249,7 +247,7 @@ class NullSpaceController(Controller):
             M_ff0,
         )
         # references the kernel can evaluate itself: one call per step
-        task_ref = self.trajectory.native_reference()
+        task_ref = getattr(self.trajectory, "native_reference", lambda: None)()
         extra_ref = (
             None
             if self.extra_task is None
