@@ -1,17 +1,19 @@
 // flexpin._native: the per-step hot paths in C++ over Pinocchio's C++ API.
 //
-// Two classes, each a line-by-line port of a Python reference that stays the
-// specification (and the fallback when this module is not built):
+// Each piece is a line-by-line port of a Python reference that stays the specification
+// (and the fallback when this module is not built):
 //
-//   Plant            flexpin.robot.FlexibleRobot.forward_dynamics and the held-input
-//                    RK4 loop of flexpin.simulate.simulate (one call per control period).
-//   NullSpaceKernel  controllers.terms.TermEvaluator + controllers.nullspace.
-//                    NullSpaceController.compute for vibration "modal" / "none"
-//                    (one call per control step).
+//   Plant            flexpin.robot.FlexibleRobot.forward_dynamics / energy and the
+//                    held-input RK4 loop of flexpin.simulate.simulate (one call per period).
+//   TermKernel       controllers.terms.TermEvaluator (+ ModalBasis): the per-step terms.
+//   NullSpaceKernel  the same terms + controllers.nullspace.NullSpaceController.compute
+//                    for vibration "modal" / "none", references evaluated here.
+//   closed_loop      simulate's held loop for a NullSpaceKernel on a Plant.
 //
-// Models arrive as plain joint tables (flexpin/native.py), rebuilt here with
-// Pinocchio's addJoint, so the C++ side runs on exactly the tree the Python side built. Units and shapes are
-// those of the Python references; tests/test_native.py checks both agree to round-off.
+// Models arrive as plain joint tables (flexpin/native.py), rebuilt here with Pinocchio's
+// addJoint, so the C++ side runs on exactly the tree the Python side built. Units and
+// shapes are those of the Python references; tests/test_native.py checks both agree to
+// round-off.
 
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>

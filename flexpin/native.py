@@ -9,8 +9,13 @@ What runs natively:
 
 * :func:`plant` — the coupled forward dynamics and the held-input RK4 loop of
   :func:`flexpin.simulate.simulate` (one call per control period);
+* ``controllers.terms.TermEvaluator`` — the per-step model terms (``TermKernel``), used by
+  the laws that stay in Python (``PaperController``, the QP);
 * ``controllers.nullspace.NullSpaceController`` with ``vibration="modal"`` or
-  ``"none"`` (the recommended controller), one call per control step.
+  ``"none"`` (the recommended controller), one call per control step
+  (``NullSpaceKernel``), its task and plan references evaluated in C++;
+* both together — ``_native.closed_loop`` runs :func:`~flexpin.simulate.simulate`'s held
+  loop for such a controller, 1000 control periods per call.
 
 Models cross the boundary as plain joint tables (:func:`model_table`), rebuilt in C++
 with Pinocchio's ``addJoint``; joints other than revolute and prismatic (aligned or
