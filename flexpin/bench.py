@@ -58,9 +58,13 @@ class BenchRow:
         """Flexpin forward dynamics / pin.aba."""
         return self.flexpin_us / self.aba_us
 
-    def as_dict(self) -> dict[str, float | int | str]:
-        """JSON-ready dict (includes the ratio)."""
-        return {**asdict(self), "ratio_to_aba": self.ratio}
+    def as_dict(self) -> dict[str, float | int | str | None]:
+        """JSON-ready dict (includes the ratio; ``None`` for native figures not measured)."""
+        d: dict[str, float | int | str | None] = {**asdict(self), "ratio_to_aba": self.ratio}
+        for k in ("native_fd_us", "native_rk4_step_us"):
+            if d[k] != d[k]:  # nan: no extension
+                d[k] = None
+        return d
 
 
 def time_call(fn: Callable[[], object], number: int, repeat: int = 5) -> float:
