@@ -18,7 +18,7 @@ __all__ = ["run_closed_loop"]
 
 def _with_logs(res: Result, controller: Controller) -> Result:
     T = res.t
-    x_d = controller.trajectory.sample(T)[0].reshape(len(T), -1)
+    x_d = controller.trajectory.sample(T)[0].reshape(len(T), controller.trajectory.n_t)
     extras: dict[str, Any] = {"x_d": x_d}
     if controller.log:
         lt = np.array([t for t, _ in controller.log])

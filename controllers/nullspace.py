@@ -211,41 +211,23 @@ class NullSpaceController(Controller):
         rows = getattr(self.extra_task, "linear_rows", None)
         if self.extra_task is not None and rows is None:
             return "the extra task is not linear in the joints (no linear_rows())"
-        ev, robot = self.terms, self.robot
         try:
-            aug = native.model_table(robot.model)
-            rigid = native.model_table(ev.rigid, robot.end_effector)
+            args = self.terms.native_args(mod)
         except native.NativeUnsupported as e:
             return str(e)
-        o = mod.KernelOptions()
-        o.equivalent_rigid = ev.coordinates == "equivalent-rigid"
-        o.exact = ev.model_kind == "exact"
+        o = args[6]  # the term fields are set; now the law's
         o.inertia_weight = self.weight == "inertia"
         o.modal = self.vibration == "modal"
         o.predict = self.vib.predict
-        o.constant_basis = ev.constant_basis
-        o.gravity_on_modes = ev._gravity_on_modes
-        o.basis_period = ev.basis_period
         o.delay = 0.5 * self.vib.control_dt
         o.omega_max = float(self.vib.omega_max)
         o.sigma_max = float(self.sigma_max)
         o.k_N, o.k_P = float(self.k_N), float(self.k_P)
         o.xi_d, o.K_p, o.K_d = self.vib.xi_d, self._Kp, self._Kd
-        o.axes = list(ev.axes)
         if rows is not None:
             J_e, q0_e, k_p_e, k_d_e = rows()
             o.J_e, o.q0_e, o.k_p_e, o.k_d_e = J_e, q0_e, k_p_e, k_d_e
-        M_ff0 = np.asarray(robot.M_ff_beam if robot.n_f else np.zeros((0, 0)), dtype=float)
-        self._kernel = mod.NullSpaceKernel(
-            aug,
-            np.asarray(robot.S, dtype=float),
-            robot._k_diag,
-            robot._d_diag,
-            robot.n_r,
-            rigid,
-            o,
-            M_ff0,
-        )
+        self._kernel = mod.NullSpaceKernel(*args)
         # references the kernel can evaluate itself: one call per step
         task_ref = getattr(self.trajectory, "native_reference", lambda: None)()
         extra_ref = (

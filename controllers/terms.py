@@ -216,17 +216,21 @@ class TermEvaluator:
         self._kernel: Any = None if backend == "python" else self._native_kernel()
         self._synced = False
 
-    def _native_kernel(self) -> Any:
-        """The C++ evaluator of these terms, or ``None`` (see :mod:`flexpin.native`)."""
-        mod = native.module()
-        if mod is None:
-            return None
+    def native_args(self, mod: Any) -> tuple[Any, ...]:
+        """Constructor arguments of a C++ evaluator of these terms.
+
+        For ``TermKernel`` and ``NullSpaceKernel`` of ``flexpin._native``; the options'
+        term fields are filled, the law's left to the caller.
+
+        Returns:
+            ``(model table, S, k_diag, d_diag, n_r, rigid table, KernelOptions, M_ff0)``.
+
+        Raises:
+            flexpin.native.NativeUnsupported: The extension cannot build these models.
+        """
         robot = self.robot
-        try:
-            aug = native.model_table(robot.model)
-            rigid = native.model_table(self.rigid, robot.end_effector)
-        except native.NativeUnsupported:
-            return None
+        aug = native.model_table(robot.model)
+        rigid = native.model_table(self.rigid, robot.end_effector)
         o = mod.KernelOptions()
         o.equivalent_rigid = self.coordinates == "equivalent-rigid"
         o.exact = self.model_kind == "exact"
@@ -236,7 +240,17 @@ class TermEvaluator:
         o.axes = list(self.axes)
         M_ff0 = np.asarray(robot.M_ff_beam if robot.n_f else np.zeros((0, 0)), dtype=float)
         S = np.asarray(robot.S, dtype=float)
-        return mod.TermKernel(aug, S, robot._k_diag, robot._d_diag, robot.n_r, rigid, o, M_ff0)
+        return aug, S, robot._k_diag, robot._d_diag, robot.n_r, rigid, o, M_ff0
+
+    def _native_kernel(self) -> Any:
+        """The C++ evaluator of these terms, or ``None`` (see :mod:`flexpin.native`)."""
+        mod = native.module()
+        if mod is None:
+            return None
+        try:
+            return mod.TermKernel(*self.native_args(mod))
+        except native.NativeUnsupported:
+            return None
 
     @property
     def backend(self) -> str:

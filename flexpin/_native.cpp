@@ -698,9 +698,12 @@ class NullSpaceKernel {
       Ja.bottomRows(ke) = o_.J_e;
       rhs.tail(ke) = c_e - o_.k_d_e * (o_.J_e * v_r) - o_.k_p_e * (o_.J_e * (q_r - o_.q0_e));
     }
-    Eigen::LLT<Mat> W(M_eff);
-    if (W.info() != Eigen::Success) throw std::runtime_error("M_eff not positive definite");
-    const Mat WiJT = o_.inertia_weight ? Mat(W.solve(Ja.transpose())) : Mat(Ja.transpose());
+    Mat WiJT = Ja.transpose();
+    if (o_.inertia_weight) {  // dynamically consistent: W = M_eff
+      Eigen::LLT<Mat> W(M_eff);
+      if (W.info() != Eigen::Success) throw std::runtime_error("M_eff not positive definite");
+      WiJT = W.solve(WiJT);
+    }
     Eigen::LLT<Mat> L(Ja * WiJT);
     if (L.info() != Eigen::Success)
       throw std::runtime_error("task Jacobian rank-deficient (J W^-1 J^T not positive definite)");
@@ -893,6 +896,7 @@ py::dict closed_loop(Plant& plant, NullSpaceKernel& kernel, const RefV& q0, cons
   out["basis_updated"] = updated;
   out["finished"] = finished;
   out["q_ref"] = kernel.q_ref();
+  out["tau_last"] = tau;  // the last sample (the non-finite one for status 3)
   return out;
 }
 

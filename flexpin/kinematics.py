@@ -25,6 +25,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from flexpin.exceptions import UnknownFrameError
+from flexpin.native import plant as native_plant
 
 if TYPE_CHECKING:
     from flexpin.robot import FlexibleRobot
@@ -91,12 +92,10 @@ class FrameKinematics:
         One native call for the whole history when :mod:`flexpin.native` is built,
         else :meth:`position` row by row.
         """
-        from flexpin.native import plant
-
         r = self._r
         fid = self._fid(frame)
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        nat = plant(r)
+        nat = native_plant(r)
         if nat is None:
             return np.array([self.position(qi, frame) for qi in Q]).reshape(len(Q), 3)
         if frame in self._beam:

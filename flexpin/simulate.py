@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from flexpin._validate import positive, vector
 from flexpin.exceptions import SimulationDivergedError, SpecError
 from flexpin.inputs import MotionTable, TorqueTable
+from flexpin.native import module as native_module
 from flexpin.native import plant as plant_native
 from flexpin.result import Result
 from flexpin.robot import FlexibleRobot
@@ -88,7 +89,7 @@ def _result(
         tau=tau,
         ee=ee,
         ee_rigid=ee_rigid,
-        tip_deflection=robot.tip_deflection(q[:, n_r:]).reshape(len(t), -1),
+        tip_deflection=robot.tip_deflection(q[:, n_r:]).reshape(len(t), len(robot.tip_labels)),
         joint_names=tuple(robot.joint_names),
         flex_names=tuple(robot.flex_names),
         tip_labels=tuple(robot.tip_labels),
@@ -118,6 +119,17 @@ def _diverged(
         value=float(x[i]),
         result=partial,
     )
+
+
+def _energy_blowup(energy: float, e0: float, work: float) -> str:
+    return f"energy blow-up: E = {energy:.6g} J > E0 + work = {e0 + work:.6g} J"
+
+
+def _plant_failure(status: int) -> str:
+    """Why a native RK4 run (``Plant.rk4`` / ``closed_loop``) stopped, by its status."""
+    if status == 1:
+        return "non-finite state"
+    return "the dynamics could not be solved: mass matrix not positive definite"
 
 
 def _rk4_step(
@@ -182,9 +194,7 @@ def _native_closed_loop(
     ``progress`` is called; the controller gets its log and timing afterwards through
     ``controller.record_native_loop``.
     """
-    from flexpin.native import module
-
-    mod: Any = module()
+    mod: Any = native_module()
     T, Q, V, U = buffers
     ts, vns = [], []
     k_rec, step, work, work_abs, ctrl_s = 0, 0, 0.0, 0.0, 0.0
@@ -216,22 +226,13 @@ def _native_closed_loop(
             robot, T[:k_rec], Q[:k_rec], V[:k_rec], U[:k_rec], {**meta, "diverged": True}
         )
 
-    t_bad = float(out["status_t"])
-    if status == 1:
-        raise _diverged(robot, t_bad, q, v, "non-finite state", partial())
-    if status == 2:
-        why = "the dynamics could not be solved: mass matrix not positive definite"
-        raise _diverged(robot, t_bad, q, v, why, partial())
-    if status == 3:
-        tau = controller(t_bad, q, v)  # the Python step names the bad torque
-        raise _diverged(robot, t_bad, q, v, f"the torque input returned {tau}", partial())
-    if status == 4:
-        why = f"the torque input failed: {out['message']}"
-        raise _diverged(robot, t_bad, q, v, why, partial())
-    if status == 5:
-        energy = float(out["energy"])
-        why = f"energy blow-up: E = {energy:.6g} J > E0 + work = {e0 + work:.6g} J"
-        raise _diverged(robot, t_bad, q, v, why, partial())
+    if status:
+        why = {
+            3: f"the torque input returned {out['tau_last']}",
+            4: f"the torque input failed: {out['message']}",
+            5: _energy_blowup(float(out["energy"]), e0, work),
+        }.get(status) or _plant_failure(status)
+        raise _diverged(robot, float(out["status_t"]), q, v, why, partial())
     if progress is not None:
         progress(1.0)
     meta["wall_time_s"] = time.perf_counter() - wall
@@ -336,9 +337,9 @@ def simulate(
     # a controller with a native step, recorded every period: the whole loop in C++
     loop = getattr(fn, "native_loop", None) if nat is not None and stride == sub else None
     kernel = loop() if loop is not None else None
-    if kernel is not None:
+    if kernel is not None and control_dt is not None:
         return _native_closed_loop(
-            robot, nat, kernel, fn, q, v, n_steps, sub, h, float(control_dt or 0.0), e0, base_meta,
+            robot, nat, kernel, fn, q, v, n_steps, sub, h, control_dt, e0, base_meta,
             (T, Q, V, U), progress,
         )  # fmt: skip
     tau = zero
@@ -366,17 +367,8 @@ def simulate(
             q, v, dw, dw_abs, done, status = nat.rk4(q, v, tau, h, k)
             work += dw
             work_abs += dw_abs
-            if status == 2:
-                raise _diverged(
-                    robot,
-                    (step + done) * h,
-                    q,
-                    v,
-                    "the dynamics could not be solved: mass matrix not positive definite",
-                    partial(),
-                )
-            if status == 1:
-                raise _diverged(robot, (step + done) * h, q, v, "non-finite state", partial())
+            if status:
+                raise _diverged(robot, (step + done) * h, q, v, _plant_failure(status), partial())
             check = (step + k - 1) // _ENERGY_EVERY != (step - 1) // _ENERGY_EVERY
             step += k
         else:
@@ -390,14 +382,7 @@ def simulate(
         if check or step == n_steps:
             energy = robot.energy(q, v)
             if energy - e0 - work > _ENERGY_RTOL * (abs(e0) + work_abs) + 1e-9:
-                raise _diverged(
-                    robot,
-                    step * h,
-                    q,
-                    v,
-                    f"energy blow-up: E = {energy:.6g} J > E0 + work = {e0 + work:.6g} J",
-                    partial(),
-                )
+                raise _diverged(robot, step * h, q, v, _energy_blowup(energy, e0, work), partial())
         if progress is not None and step % 500 < (sub if nat is not None else 1):
             progress(step / n_steps)
     if progress is not None:

@@ -322,3 +322,26 @@ def test_diverging_native_loop_is_reported_like_python(
         got.append((ctrl.backend, e.value.t))
     assert [b for b, _ in got] == ["native", "python"]
     assert got[0][1] == pytest.approx(got[1][1], abs=2e-3)
+
+
+@pytest.mark.parametrize("flag", ["1", "0"])
+def test_torque_blowing_up_at_the_first_sample(
+    paper_robot: FlexibleRobot, monkeypatch, flag
+) -> None:
+    # absurd gains: the very first torque is not finite; the error names it and carries
+    # an empty partial result (no sample was recorded), on both backends
+    monkeypatch.setenv("FLEXPIN_NATIVE", flag)
+    traj = manoeuvres(paper_robot, Q0)["bang-bang"]
+    ctrl = NullSpaceController(
+        paper_robot, traj, self_motion_damping=1e308, posture_stiffness=1e308
+    )
+    v0 = np.r_[0.1 * np.ones(5), 0.0, 0.0]
+    with (
+        np.errstate(over="ignore", invalid="ignore"),  # the Python step's overflow is the point
+        pytest.raises(SimulationDivergedError, match="the torque input returned") as e,
+    ):
+        run_closed_loop(paper_robot, ctrl, Q0, 0.05, v0=v0)
+    assert e.value.t == 0.0
+    res = e.value.result
+    assert res is not None and len(res.t) == 0
+    assert res.tip_deflection.shape == (0, 1) and res.extras["x_d"].shape == (0, 2)
